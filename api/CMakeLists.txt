@@ -1,0 +1,2 @@
+find_package(nlohmann_json 3 REQUIRED)
+rebarcell_module(rebarcell_api DEPS rebarcell_formats rebarcell_storage PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -1,0 +1,16 @@
+# rebarcell_module(<target> DEPS <public deps...> PRIVATE_DEPS <private deps...>)
+# One static library per module from the .cc files of the current folder (not recursive).
+# A module with no .cc file yet is an INTERFACE library so that dependents still link.
+function(rebarcell_module name)
+  cmake_parse_arguments(M "" "" "DEPS;PRIVATE_DEPS;SYSTEM_DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+  if(srcs)
+    add_library(${name} STATIC ${srcs})
+    target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${name} PUBLIC ${M_DEPS} PRIVATE ${M_PRIVATE_DEPS})
+  else()
+    add_library(${name} INTERFACE)
+    target_include_directories(${name} INTERFACE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${name} INTERFACE ${M_DEPS})
+  endif()
+endfunction()

@@ -1,0 +1,1 @@
+rebarcell_module(rebarcell_geometry DEPS Eigen3::Eigen)

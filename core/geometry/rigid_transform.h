@@ -1,0 +1,74 @@
+#pragma once
+// Rigid transforms in monogram notation (X_AB: pose of frame B measured in frame A), SLERP
+// between poses and the BIM-to-cell transform of the seed paper (eq. 3 to 5). SI units.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace rebarcell::geometry {
+
+// A proper rigid transform (rotation + translation). Identity by default. Value type,
+// thread-compatible. Composition chains: X_AC = X_AB * X_BC.
+class RigidTransform {
+ public:
+  RigidTransform() : R_(Eigen::Matrix3d::Identity()), p_(Eigen::Vector3d::Zero()) {}
+  // `R` must be a rotation matrix (orthonormal, det +1); it is used as given.
+  RigidTransform(const Eigen::Matrix3d& R, const Eigen::Vector3d& p) : R_(R), p_(p) {}
+  explicit RigidTransform(const Eigen::Vector3d& p) : R_(Eigen::Matrix3d::Identity()), p_(p) {}
+
+  // R = Rx(alpha) * Ry(beta) * Rz(gamma), rotations about the fixed x, y, z axes as the seed
+  // paper's BIM data gives them (seed paper eq. 4). Angles in radians.
+  static RigidTransform FromFixedAxisAngles(double alpha, double beta, double gamma,
+                                            const Eigen::Vector3d& p);
+  // From a quaternion (w, x, y, z); throws std::invalid_argument unless |q| is 1 within 1e-6.
+  static RigidTransform FromQuaternionWxyz(const Eigen::Vector4d& wxyz, const Eigen::Vector3d& p);
+
+  const Eigen::Matrix3d& rotation() const { return R_; }
+  const Eigen::Vector3d& translation() const { return p_; }
+  void set_translation(const Eigen::Vector3d& p) { p_ = p; }
+  void set_rotation(const Eigen::Matrix3d& R) { R_ = R; }
+
+  // Unit quaternion (w, x, y, z) with w >= 0.
+  Eigen::Vector4d quaternion_wxyz() const;
+  // The (alpha, beta, gamma) with R = Rx(alpha) Ry(beta) Rz(gamma); beta in [-pi/2, pi/2].
+  Eigen::Vector3d fixed_axis_angles() const;
+
+  RigidTransform inverse() const { return RigidTransform(R_.transpose(), -(R_.transpose() * p_)); }
+  RigidTransform operator*(const RigidTransform& X_BC) const {
+    return RigidTransform(R_ * X_BC.R_, R_ * X_BC.p_ + p_);
+  }
+  // Maps a point given in frame B to frame A.
+  Eigen::Vector3d operator*(const Eigen::Vector3d& p_BQ) const { return R_ * p_BQ + p_; }
+
+  Eigen::Isometry3d ToIsometry() const;
+
+  // Translation distance in metres and rotation angle in radians to `other`.
+  double TranslationDistanceTo(const RigidTransform& other) const { return (p_ - other.p_).norm(); }
+  double RotationAngleTo(const RigidTransform& other) const;
+  bool IsNearlyEqualTo(const RigidTransform& other, double tol_m, double tol_rad) const {
+    return TranslationDistanceTo(other) <= tol_m && RotationAngleTo(other) <= tol_rad;
+  }
+
+ private:
+  Eigen::Matrix3d R_;
+  Eigen::Vector3d p_;
+};
+
+// Rotation about a coordinate axis by `angle` radians.
+Eigen::Matrix3d RotX(double angle);
+Eigen::Matrix3d RotY(double angle);
+Eigen::Matrix3d RotZ(double angle);
+
+// Angle in radians of the relative rotation R_a^T R_b, in [0, pi].
+double RotationAngle(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b);
+
+// Pose at fraction t in [0, 1] from X_a to X_b: translation linear, rotation by SLERP along the
+// shorter arc. t = 0 gives X_a, t = 1 gives X_b.
+RigidTransform Slerp(const RigidTransform& X_a, const RigidTransform& X_b, double t);
+
+// Seed paper eq. (3): given one frame P known both in the BIM frame (X_BimP) and in the cell
+// (X_CellP), returns X_CellBim = X_CellP * X_BimP^-1. Any BIM pose then maps as
+// X_CellQ = X_CellBim * X_BimQ (eq. 5).
+RigidTransform CellFromBim(const RigidTransform& X_CellP, const RigidTransform& X_BimP);
+
+}  // namespace rebarcell::geometry

@@ -1,0 +1,1 @@
+rebarcell_module(rebarcell_kinematics DEPS rebarcell_model)

@@ -1,0 +1,1 @@
+rebarcell_module(rebarcell_model DEPS rebarcell_geometry)

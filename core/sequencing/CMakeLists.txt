@@ -1,0 +1,1 @@
+rebarcell_module(rebarcell_sequencing DEPS rebarcell_planning)
