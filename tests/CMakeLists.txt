@@ -2,14 +2,15 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One test binary per source folder: tests/<folder>/*_test.cc links the folder's library.
-# Pairs of (folder under tests/, library it tests).
+# Pairs of (folder under tests/, library it links). Tests from kinematics on link formats too,
+# so that they can read cells/default.json and cage files instead of repeating their numbers.
 set(_test_dirs
   core/geometry    rebarcell_geometry
   core/model       rebarcell_model
-  core/kinematics  rebarcell_kinematics
-  core/collision   rebarcell_collision
-  core/planning    rebarcell_planning
-  core/sequencing  rebarcell_sequencing
+  core/kinematics  rebarcell_formats
+  core/collision   rebarcell_formats
+  core/planning    rebarcell_formats
+  core/sequencing  rebarcell_formats
   core/formats     rebarcell_formats
   storage          rebarcell_storage
   api              rebarcell_api
