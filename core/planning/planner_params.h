@@ -1,0 +1,77 @@
+#pragma once
+// Parameters of the one-bar planner, grouped by the seed paper's sections. Defaults are the
+// paper's values where it gives one (seed paper = Momeni et al., Automation in Construction
+// 2022), otherwise ours, with the reason. SI units. Every budget is a count, never a time.
+
+#include <cstdint>
+
+#include "core/planning/rrt_connect.h"
+
+namespace rebarcell::planning {
+
+// Dense interpolation (seed §6.3): the resolution at which every motion is collision-checked
+// and the branch-continuity guard of modes 2 and 3.
+struct InterpolationParams {
+  double max_step_m = 0.005;          // TCP / bar / gantry translation per step (5 mm)
+  double max_step_rad = 0.017453292519943295;  // joint or orientation change per step (1°)
+  // A step whose arm joints change by more than this (rad, any joint) is a branch switch or a
+  // near-singular flip, rejected in modes 2 and 3 (at 1° steps a smooth path moves far less).
+  double max_joint_jump_rad = 0.17453292519943295;  // 10°
+};
+
+// Rebar path (seed §5.1, eqs. (1)-(2)).
+struct RebarPathParams {
+  double influence_distance_m = 0.010;  // neighbours within 10 mm push (eq. 1: Δ <= 10 mm)
+  double potential_gain = 0.002;        // d(Δ) = gain·Δ·(1/Δ − 1/potential_range)
+  double potential_range_m = 0.1;
+  double min_step_m = 0.001;            // each push step clamped to [1 mm, 2.5 mm]
+  double max_step_m = 0.0025;
+  int max_push_steps = 200;             // budget of the potential-field phase
+  // Stop rule (docs/decisions.md): push until every neighbour is at least influence_distance_m
+  // away (where the potential vanishes).
+  double lift_step_m = 0.01;            // lift waypoints every 10 mm (each one checked)
+  double clearance_above_cage_m = 0.08; // lift until the bar's lowest point is this far above
+                                        // the highest installed bar point
+  double transport_height_m = 0.35;     // bar's lowest point above the cage top while carried
+  double above_fixture_m = 0.25;        // lowering into the fixture starts this far above it
+  double thread_step_m = 0.05;          // threading: try a lift after every 5 cm along the axis
+  double max_thread_m = 3.5;            // threading: give up after this distance
+  double transport_step_m = 0.1;        // waypoint spacing of the long transport moves
+  double transport_step_rad = 0.15;
+};
+
+// Place configurations (seed §5.2).
+struct PlaceParams {
+  int valid_wanted = 6;            // N valid (robot 0, robot 2) pairs to collect
+  int max_samples = 400;           // gantry samples per placing robot, in all
+  int ik_per_sample = 8;           // IK solutions tried per gantry sample
+  double retreat_m = 0.06;         // gripper linear retreat along -tool z after release
+};
+
+// Tie configurations (seed §5.3).
+struct TieParams {
+  int max_samples = 300;           // gantry + tool-roll samples per tie
+  double approach_m = 0.08;        // linear approach of the tying tool along its axis
+};
+
+// Pick-and-place search (seed §5.4).
+struct TransportParams {
+  int samples_per_waypoint = 6;    // gantry samples tried at each rebar waypoint
+  int max_expansions = 4000;       // depth-first search nodes in all
+  double grasp_approach_m = 0.06;  // pre-grasp above the grips at the fixture
+};
+
+// Everything the one-bar planner needs.
+struct PlannerParams {
+  InterpolationParams interpolation;
+  RebarPathParams rebar_path;
+  PlaceParams place;
+  TieParams tie;
+  TransportParams transport;
+  RrtParams rrt;
+  // Workspace sampling of gantry positions (seed §6.2): r = reach·Beta(1.5, 2.5), φ triangular.
+  double beta_alpha = 1.5;
+  double beta_beta = 2.5;
+};
+
+}  // namespace rebarcell::planning
