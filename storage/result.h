@@ -49,7 +49,9 @@ class [[nodiscard]] Result {
   // The value; throws std::logic_error when called on an error (a caller's bug).
   T& value() & { Check(); return std::get<0>(v_); }
   const T& value() const& { Check(); return std::get<0>(v_); }
-  T&& value() && { Check(); return std::get<0>(std::move(v_)); }
+  // On an rvalue the value is moved out and returned by value, so that
+  // `for (auto& x : store.List(...).value())` does not dangle.
+  T value() && { Check(); return std::get<0>(std::move(v_)); }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }

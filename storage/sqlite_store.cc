@@ -1720,8 +1720,9 @@ Result<std::unique_ptr<Store>> OpenSqliteStore(const SqliteOptions& options) {
         std::make_unique<SqliteStore>(options, std::move(writer), std::move(readers)));
   } catch (const StoreError& e) {
     std::string msg = e.what();
-    if (e.code() == ErrorCode::kCorrupt && msg.find(options.path) == std::string::npos) {
-      msg = "database '" + options.path + "' is damaged or not a database: " + msg;
+    if (e.code() == ErrorCode::kCorrupt && msg.find("refusing to start") == std::string::npos) {
+      msg = "database '" + options.path +
+            "' is damaged or not a database, refusing to start: " + msg;
     }
     return Error{e.code(), msg};
   } catch (const std::exception& e) {
