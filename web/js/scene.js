@@ -1,0 +1,323 @@
+// The 3D view: the cell (table, fixture, rails, gantries, arms drawn from the same capsule model
+// the planner uses, posed by js/fk.js) and the cage (bars as swept tubes, one merged mesh per
+// group so that rc6's 224 bars stay one draw call each; colours per bar for status).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { prepareCell, robotFrames, DOF_PER_ROBOT, pose as cellPose, multiply } from './fk.js';
+
+export const GROUP_COLORS = ['#3b82f6', '#f59e0b', '#10b981', '#a855f7', '#ef4444', '#14b8a6',
+  '#eab308', '#6366f1'];
+export const STATUS_COLORS = {
+  planned: null, approved: null, // keep the group colour
+  picked: '#facc15', placed: '#fb923c', tying: '#f472b6', tied: '#22c55e', failed: '#dc2626',
+  selected: '#ffffff',
+};
+const BACKGROUND = 0x1b1f27;
+
+function matrixFromRowMajor(X) {
+  const m = new THREE.Matrix4();
+  m.set(...X);
+  return m;
+}
+
+// A pose {xyz_m, quat_wxyz} as a THREE.Matrix4.
+export function matrixFromPose(p) {
+  const [w, x, y, z] = p.quat_wxyz;
+  const m = new THREE.Matrix4();
+  m.compose(new THREE.Vector3(...p.xyz_m), new THREE.Quaternion(x, y, z, w), new THREE.Vector3(1, 1, 1));
+  return m;
+}
+
+function capsuleMesh(c, material) {
+  const p0 = new THREE.Vector3(...c.p0_m);
+  const p1 = new THREE.Vector3(...c.p1_m);
+  const len = p0.distanceTo(p1);
+  const geom = len < 1e-6
+    ? new THREE.SphereGeometry(c.radius_m, 16, 12)
+    : new THREE.CapsuleGeometry(c.radius_m, len, 6, 16);
+  const mesh = new THREE.Mesh(geom, material);
+  const mid = p0.clone().add(p1).multiplyScalar(0.5);
+  const holder = new THREE.Group();
+  mesh.position.copy(mid);
+  if (len >= 1e-6) {
+    mesh.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), p1.clone().sub(p0).normalize());
+  }
+  holder.add(mesh);
+  return holder;
+}
+
+function boxMesh(b, material) {
+  const geom = new THREE.BoxGeometry(...b.size_m);
+  const mesh = new THREE.Mesh(geom, material);
+  const holder = new THREE.Group();
+  const X = cellPose(b.center);
+  mesh.applyMatrix4(matrixFromRowMajor(X));
+  holder.add(mesh);
+  return holder;
+}
+
+export class CellView {
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(BACKGROUND);
+    this.camera = new THREE.PerspectiveCamera(45, 1, 0.01, 100);
+    this.camera.up.set(0, 0, 1);
+    this.camera.position.set(6, -4, 4);
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.target.set(2.8, 1.7, 0.6);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x334155, 1.6));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.4);
+    sun.position.set(3, -2, 6);
+    this.scene.add(sun);
+    const grid = new THREE.GridHelper(12, 24, 0x3f4856, 0x2a313c);
+    grid.rotation.x = Math.PI / 2;
+    grid.position.set(2.8, 1.7, 0);
+    this.scene.add(grid);
+    this.cellGroup = new THREE.Group();
+    this.cageGroup = new THREE.Group();
+    this.heldGroup = new THREE.Group();
+    this.scene.add(this.cellGroup, this.cageGroup, this.heldGroup);
+    this.robots = [];
+    this.bars = new Map();      // bar id -> {group mesh, vertex range, base colour}
+    this.faceToBar = [];        // per group mesh: Int32Array face index -> bar id
+    this.onBarClick = null;
+    this.raycaster = new THREE.Raycaster();
+    canvas.addEventListener('click', (e) => this.pick(e));
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+    const loop = () => {
+      this.controls.update();
+      this.renderer.render(this.scene, this.camera);
+      requestAnimationFrame(loop);
+    };
+    requestAnimationFrame(loop);
+  }
+
+  resize() {
+    const w = this.canvas.clientWidth || 800, h = this.canvas.clientHeight || 600;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  // Static cell: table, fixture supports, rails, and the three robots (gantry + arm + tool).
+  setCell(cell) {
+    this.cellGroup.clear();
+    this.robots = [];
+    this.prepared = prepareCell(cell);
+    const structure = new THREE.MeshStandardMaterial({ color: 0x64748b, roughness: 0.8 });
+    const table = cell.table;
+    const tableBox = { center: { xyz_m: [table.top_center_xyz_m[0], table.top_center_xyz_m[1],
+      table.top_center_xyz_m[2] - table.size_m[2] / 2] }, size_m: table.size_m };
+    this.cellGroup.add(boxMesh(tableBox, new THREE.MeshStandardMaterial({ color: 0x475569 })));
+    const X_CellFixture = cellPose(cell.fixture.pose);
+    for (const s of cell.fixture.supports) {
+      const g = boxMesh(s, structure);
+      g.applyMatrix4(matrixFromRowMajor(X_CellFixture));
+      this.cellGroup.add(g);
+    }
+    for (const b of cell.static_boxes ?? []) this.cellGroup.add(boxMesh(b, structure));
+    const robotColors = [0xf97316, 0x38bdf8, 0xf97316];
+    cell.robots.forEach((r, i) => {
+      const arm = cell.arms[r.arm];
+      const tool = cell.tools[r.tool];
+      const mat = new THREE.MeshStandardMaterial({ color: robotColors[i % 3], roughness: 0.5 });
+      const toolMat = new THREE.MeshStandardMaterial({ color: 0xd1d5db, roughness: 0.4 });
+      const gantryMat = new THREE.MeshStandardMaterial({ color: 0x94a3b8, roughness: 0.7 });
+      const frames = {};
+      const frameGroup = (name) => {
+        if (!frames[name]) {
+          frames[name] = new THREE.Group();
+          frames[name].matrixAutoUpdate = false;
+          this.cellGroup.add(frames[name]);
+        }
+        return frames[name];
+      };
+      for (const c of arm.collision.capsules) frameGroup(c.frame).add(capsuleMesh(c, mat));
+      for (const b of arm.collision.boxes ?? []) frameGroup(b.frame).add(boxMesh(b, mat));
+      for (const c of tool.capsules ?? []) frameGroup(c.frame).add(capsuleMesh(c, toolMat));
+      for (const b of tool.boxes ?? []) frameGroup(b.frame).add(boxMesh(b, toolMat));
+      for (const b of cell.gantry.boxes ?? []) frameGroup(b.frame).add(boxMesh(b, gantryMat));
+      this.robots.push({ frames });
+    });
+    this.setState(null);
+  }
+
+  // Poses the robots from a 27-vector (CellModel joint order); null = home.
+  setState(q27) {
+    if (!this.prepared) return;
+    const q = q27 ?? homeOf(this.prepared.cell);
+    this.robots.forEach((robot, r) => {
+      const F = robotFrames(this.prepared, r, q.slice(r * DOF_PER_ROBOT, (r + 1) * DOF_PER_ROBOT));
+      for (const [name, group] of Object.entries(robot.frames)) {
+        if (F[name]) group.matrix.copy(matrixFromRowMajor(F[name]));
+      }
+    });
+  }
+
+  // The cage from the geometry endpoint: {placement: pose, bars: [{id, mark, group,
+  // diameter_m, centerline_m: [[x,y,z],...] (cage frame)}], supports: [...]}.
+  setCage(geometry) {
+    this.cageGroup.clear();
+    this.bars.clear();
+    this.meshes = [];
+    this.geometry = geometry;
+    const X = geometry.placement ? matrixFromPose(geometry.placement) : new THREE.Matrix4();
+    this.X_CellCage = X;
+    const groups = [...new Set(geometry.bars.map((b) => b.group || '?'))].sort();
+    this.groupColor = new Map(groups.map((g, i) => [g, new THREE.Color(GROUP_COLORS[i % GROUP_COLORS.length])]));
+    for (const g of groups) {
+      const parts = [];
+      const ranges = [];
+      let offset = 0;
+      for (const bar of geometry.bars.filter((b) => (b.group || '?') === g)) {
+        const pts = bar.centerline_m.map((p) => new THREE.Vector3(...p));
+        if (pts.length < 2) continue;
+        const curve = new THREE.CatmullRomCurve3(pts, false, 'centripetal', 0);
+        const segments = Math.min(400, Math.max(8, pts.length * 2));
+        const tube = new THREE.TubeGeometry(curve, segments, Math.max(bar.diameter_m / 2, 0.002), 8, false);
+        const count = tube.attributes.position.count;
+        parts.push(tube);
+        ranges.push({ id: bar.id, start: offset, count, faceStart: 0, faces: tube.index.count / 3 });
+        offset += count;
+      }
+      if (!parts.length) continue;
+      const merged = mergeGeometries(parts);
+      const colors = new Float32Array(merged.attributes.position.count * 3);
+      merged.setAttribute('color', new THREE.BufferAttribute(colors, 3));
+      const mesh = new THREE.Mesh(merged, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.55, metalness: 0.2 }));
+      mesh.applyMatrix4(X);
+      const faceToBar = new Int32Array(merged.index.count / 3);
+      let faceOffset = 0;
+      for (const r of ranges) {
+        faceToBar.fill(r.id, faceOffset, faceOffset + r.faces);
+        faceOffset += r.faces;
+        this.bars.set(r.id, { mesh, start: r.start, count: r.count, base: this.groupColor.get(g), status: null });
+      }
+      mesh.userData.faceToBar = faceToBar;
+      this.meshes.push(mesh);
+      this.cageGroup.add(mesh);
+      for (const id of ranges.map((r) => r.id)) this.paintBar(id);
+    }
+    const supportMat = new THREE.MeshStandardMaterial({ color: 0x78716c });
+    for (const s of geometry.supports ?? []) {
+      const m = new THREE.Mesh(new THREE.BoxGeometry(...s.size_m), supportMat);
+      m.applyMatrix4(new THREE.Matrix4().multiplyMatrices(X, matrixFromPose(s.pose)));
+      this.cageGroup.add(m);
+    }
+  }
+
+  // Colour of one bar: its status colour, else its group colour; selection brightens it.
+  paintBar(id) {
+    const b = this.bars.get(id);
+    if (!b) return;
+    const statusColor = b.status && STATUS_COLORS[b.status] ? new THREE.Color(STATUS_COLORS[b.status]) : null;
+    let c = statusColor ?? b.base;
+    if (b.hidden) c = new THREE.Color(BACKGROUND);
+    if (this.selected === id) c = c.clone().lerp(new THREE.Color(1, 1, 1), 0.6);
+    const attr = b.mesh.geometry.attributes.color;
+    for (let i = b.start; i < b.start + b.count; i++) attr.setXYZ(i, c.r, c.g, c.b);
+    attr.needsUpdate = true;
+  }
+
+  setBarStatus(id, status) {
+    const b = this.bars.get(id);
+    if (!b) return;
+    b.status = status;
+    this.paintBar(id);
+  }
+
+  // During playback bars not yet installed are hidden (drawn as background, not pickable).
+  setBarVisible(id, visible) {
+    const b = this.bars.get(id);
+    if (!b || b.hidden === !visible) return;
+    b.hidden = !visible;
+    this.paintBar(id);
+  }
+
+  select(id) {
+    const before = this.selected;
+    this.selected = id;
+    if (before !== undefined) this.paintBar(before);
+    this.paintBar(id);
+  }
+
+  // The bar carried by the robots, drawn separately at its cell pose.
+  setHeldBar(barId, X_CellBar) {
+    this.heldGroup.clear();
+    if (barId === null || barId === undefined || !X_CellBar || !this.geometry) return;
+    const bar = this.geometry.bars.find((b) => b.id === barId);
+    if (!bar) return;
+    // centerline_m is in the cage frame; bar_frame gives X_CageRebar so that the held bar's
+    // points are X_CellBar * X_CageRebar^-1 * p_Cage.
+    const X_CageRebar = bar.pose ? matrixFromPose(bar.pose) : new THREE.Matrix4();
+    const M = matrixFromPose(X_CellBar).multiply(X_CageRebar.clone().invert());
+    const pts = bar.centerline_m.map((p) => new THREE.Vector3(...p));
+    const curve = new THREE.CatmullRomCurve3(pts, false, 'centripetal', 0);
+    const tube = new THREE.TubeGeometry(curve, Math.min(400, pts.length * 2), Math.max(bar.diameter_m / 2, 0.002), 8, false);
+    const mesh = new THREE.Mesh(tube, new THREE.MeshStandardMaterial({ color: STATUS_COLORS.picked }));
+    mesh.applyMatrix4(M);
+    this.heldGroup.add(mesh);
+  }
+
+  fitToView() {
+    const box = new THREE.Box3().setFromObject(this.cageGroup.children.length ? this.cageGroup : this.cellGroup);
+    if (box.isEmpty()) return;
+    const center = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3()).length();
+    this.controls.target.copy(center);
+    this.camera.position.copy(center.clone().add(new THREE.Vector3(0.9, -1.2, 0.9).multiplyScalar(size)));
+    this.camera.near = size / 100;
+    this.camera.far = size * 100;
+    this.camera.updateProjectionMatrix();
+  }
+
+  pick(event) {
+    if (!this.meshes?.length) return;
+    const rect = this.canvas.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((event.clientX - rect.left) / rect.width) * 2 - 1,
+      -((event.clientY - rect.top) / rect.height) * 2 + 1);
+    this.raycaster.setFromCamera(ndc, this.camera);
+    for (const hit of this.raycaster.intersectObjects(this.meshes, false)) {
+      const id = hit.object.userData.faceToBar[hit.faceIndex];
+      if (this.bars.get(id)?.hidden) continue;
+      this.select(id);
+      this.onBarClick?.(id);
+      return;
+    }
+  }
+}
+
+function homeOf(cell) {
+  const q = [];
+  for (const r of cell.robots) q.push(...r.home.gantry_xyz_m, ...r.home.arm_deg.map((v) => v * Math.PI / 180));
+  return q;
+}
+
+// Merges indexed BufferGeometries with position/normal attributes (what TubeGeometry makes).
+function mergeGeometries(parts) {
+  let vertices = 0, indices = 0;
+  for (const p of parts) { vertices += p.attributes.position.count; indices += p.index.count; }
+  const pos = new Float32Array(vertices * 3), nrm = new Float32Array(vertices * 3);
+  const idx = new Uint32Array(indices);
+  let v = 0, i = 0;
+  for (const p of parts) {
+    pos.set(p.attributes.position.array, v * 3);
+    nrm.set(p.attributes.normal.array, v * 3);
+    const src = p.index.array;
+    for (let k = 0; k < src.length; k++) idx[i + k] = src[k] + v;
+    v += p.attributes.position.count;
+    i += src.length;
+    p.dispose();
+  }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+  g.setAttribute('normal', new THREE.BufferAttribute(nrm, 3));
+  g.setIndex(new THREE.BufferAttribute(idx, 1));
+  return g;
+}
+
+export { multiply };
