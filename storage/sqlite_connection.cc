@@ -3,6 +3,9 @@
 #include <sqlite3.h>
 
 namespace rebarcell::storage::internal {
+namespace {
+constexpr std::size_t kMaxCachedStatements = 128;
+}  // namespace
 
 ErrorCode MapSqliteCode(int rc) {
   switch (rc & 0xff) {
@@ -158,7 +161,11 @@ Statement Connection::Prepare(const std::string& sql) {
   const int rc = sqlite3_prepare_v3(db_, sql.c_str(), static_cast<int>(sql.size()),
                                     SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
   if (rc != SQLITE_OK) Throw(rc, "prepare: " + sql);
-  if (it != cache_.end()) return Statement(*this, stmt, nullptr);  // cached one is busy
+  // The cached one is busy, or the cache is full (SQL built from a caller's list, e.g. topic
+  // filters, must not grow it without bound): an owned statement, finalized after use.
+  if (it != cache_.end() || cache_.size() >= kMaxCachedStatements) {
+    return Statement(*this, stmt, nullptr);
+  }
   auto cached = std::make_unique<Cached>();
   cached->stmt = stmt;
   cached->in_use = true;

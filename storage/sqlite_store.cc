@@ -1506,6 +1506,10 @@ class SqliteStore final : public Store {
                                              int limit) override {
     return Read([&](Connection& c) {
       CheckLimit(limit, 10000);
+      if (topics.size() > 64) {
+        Fail(ErrorCode::kInvalidArgument,
+             "at most 64 topics per read, got " + std::to_string(topics.size()));
+      }
       std::string sql = "SELECT seq, topic, entity, payload, created_at_ms FROM events WHERE seq > ?";
       if (!topics.empty()) sql += " AND topic IN (" + Placeholders(topics.size()) + ")";
       sql += " ORDER BY seq LIMIT ?";
@@ -1543,6 +1547,9 @@ class SqliteStore final : public Store {
         Fail(ErrorCode::kInvalidArgument, role == Role::kCell
                                               ? "a cell token needs a cell"
                                               : "only a cell token can be bound to a cell");
+      }
+      if (label.size() > 256) {
+        Fail(ErrorCode::kInvalidArgument, "token label must be at most 256 characters");
       }
       if (cell && !FindCell(w.c, *cell)) {
         Fail(ErrorCode::kNotFound, "cell " + std::to_string(cell->value()) + " does not exist");
@@ -1582,8 +1589,9 @@ class SqliteStore final : public Store {
       Statement s = c.Prepare(
           "SELECT id, role, cell_id, label, created_at_ms FROM api_tokens WHERE token_sha256 = ? "
           "AND revoked_at_ms IS NULL");
-      s.Bind(1, Sha256Hex(token));
-      if (token.empty() || !s.Step()) Fail(ErrorCode::kNotFound, "unknown or revoked token");
+      // Tokens are "rbc_" + 64 hex digits; anything much longer is not one (and is not hashed).
+      s.Bind(1, Sha256Hex(token.size() <= 256 ? token : std::string_view()));
+      if (token.empty() || token.size() > 256 || !s.Step()) Fail(ErrorCode::kNotFound, "unknown or revoked token");
       TokenInfo t;
       t.id = TokenId(s.Int(0));
       t.role = ParseRole(s.Text(1)).value_or(Role::kViewer);

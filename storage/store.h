@@ -146,8 +146,9 @@ class Store {
   // Appends an event and returns its seq. kInvalidArgument for a topic not 1..64 characters.
   virtual Result<EventSeq> AppendEvent(const std::string& topic, const std::string& entity,
                                        const std::string& payload) = 0;
-  // Events with seq > after, ascending, of the given topics (all when empty), at most `limit`
-  // (1..10000). Committed events only; seq has no gaps.
+  // Events with seq > after, ascending, of the given topics (all when empty; at most 64 topics),
+  // at most `limit` (1..10000). Committed events only; seq has no gaps. kInvalidArgument outside
+  // these bounds.
   virtual Result<std::vector<Event>> ReadEventsAfter(EventSeq after,
                                                      const std::vector<std::string>& topics,
                                                      int limit) = 0;
