@@ -125,6 +125,9 @@ Connection::Connection(const std::string& path, bool read_only, bool create, int
         throw StoreError(ErrorCode::kIoError,
                          "database '" + path + "': cannot switch to WAL mode (got '" + mode + "')");
       }
+      // After a large transaction (a 64 MiB upload) the WAL file is truncated back to this size
+      // at the next checkpoint instead of staying large.
+      Exec("PRAGMA journal_size_limit = 16777216");
     }
   } catch (...) {
     for (auto& [sql, c] : cache_) sqlite3_finalize(c->stmt);
