@@ -1,0 +1,868 @@
+#include "core/collision/collision_queries.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <tuple>
+
+#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/geometry/shape/sphere.h>
+#include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
+
+#include "core/collision/narrowphase.h"
+#include "core/collision/world_data.h"
+
+namespace rebarcell::collision {
+
+using internal::Aabb;
+using internal::BarSeg;
+using internal::BodyData;
+using internal::Prim;
+using internal::WorldData;
+
+namespace {
+
+// Every AABB handed to FCL is padded by this, so that pairs closer than kTouchDistanceM are
+// always broadphase candidates.
+constexpr double kAabbPadM = 1e-6;
+
+// A collision object whose world AABB we set ourselves (tight AABBs of the inflated shapes;
+// FCL's own AABB of a rotated capsule is looser).
+class AabbObject : public fcl::CollisionObjectd {
+ public:
+  using fcl::CollisionObjectd::CollisionObjectd;
+  void SetAabb(const Aabb& b) {
+    aabb.min_ = b.lo;
+    aabb.max_ = b.hi;
+  }
+};
+
+fcl::Transform3d CapsuleTransform(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1) {
+  fcl::Transform3d tf = fcl::Transform3d::Identity();
+  const Eigen::Vector3d d = p1 - p0;
+  const double len = d.norm();
+  if (len > 0.0) {
+    tf.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d / len).toRotationMatrix();
+  }
+  tf.translation() = 0.5 * (p0 + p1);
+  return tf;
+}
+
+fcl::Transform3d BoxTransform(const Prim& p) {
+  fcl::Transform3d tf = fcl::Transform3d::Identity();
+  tf.linear() = p.R;
+  tf.translation() = p.center;
+  return tf;
+}
+
+struct PairResult {
+  double d = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d pa = Eigen::Vector3d::Zero();
+  Eigen::Vector3d pb = Eigen::Vector3d::Zero();
+};
+
+PairResult CapsuleBox(const Prim& a, const Prim& b, bool nominal) {
+  const Eigen::Matrix3d Rt = b.R.transpose();
+  const SegmentClosest cl =
+      ClosestSegmentBox(Rt * (a.p0 - b.center), Rt * (a.p1 - b.center), nominal ? b.half_nominal : b.half);
+  const double ra = nominal ? a.radius_nominal : a.radius;
+  PairResult r;
+  const Eigen::Vector3d ca = b.R * cl.c_a + b.center;
+  const Eigen::Vector3d cb = b.R * cl.c_b + b.center;
+  r.d = cl.distance_m - ra;
+  const Eigen::Vector3d n = cl.distance_m > 0.0 ? Eigen::Vector3d((cb - ca) / cl.distance_m)
+                                                : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+  r.pa = ca + ra * n;
+  r.pb = cb;
+  return r;
+}
+
+// Signed distance of two prims. Box pairs: 0 when FCL's box-box test reports contact; otherwise
+// FCL's GJK distance when `need_distance`, else +inf (not in contact).
+PairResult Distance(const Prim& a, const Prim& b, bool nominal, bool need_distance) {
+  PairResult r;
+  if (!a.is_box && !b.is_box) {
+    const SegmentClosest cl = ClosestSegmentSegment(a.p0, a.p1, b.p0, b.p1);
+    const double ra = nominal ? a.radius_nominal : a.radius;
+    const double rb = nominal ? b.radius_nominal : b.radius;
+    r.d = cl.distance_m - ra - rb;
+    const Eigen::Vector3d n = cl.distance_m > 0.0 ? Eigen::Vector3d((cl.c_b - cl.c_a) / cl.distance_m)
+                                                  : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+    r.pa = cl.c_a + ra * n;
+    r.pb = cl.c_b - rb * n;
+    return r;
+  }
+  if (!a.is_box && b.is_box) return CapsuleBox(a, b, nominal);
+  if (a.is_box && !b.is_box) {
+    PairResult s = CapsuleBox(b, a, nominal);
+    std::swap(s.pa, s.pb);
+    return s;
+  }
+  const fcl::Boxd ba(2.0 * (nominal ? a.half_nominal : a.half));
+  const fcl::Boxd bb(2.0 * (nominal ? b.half_nominal : b.half));
+  const fcl::Transform3d ta = BoxTransform(a);
+  const fcl::Transform3d tb = BoxTransform(b);
+  fcl::CollisionRequestd creq;
+  fcl::CollisionResultd cres;
+  if (fcl::collide(&ba, ta, &bb, tb, creq, cres) > 0) {
+    r.d = 0.0;
+    r.pa = r.pb = 0.5 * (a.center + b.center);
+    return r;
+  }
+  if (need_distance) {
+    fcl::DistanceRequestd dreq(true);
+    fcl::DistanceResultd dres;
+    r.d = std::max(0.0, fcl::distance(&ba, ta, &bb, tb, dreq, dres));
+    r.pa = dres.nearest_points[0];
+    r.pb = dres.nearest_points[1];
+  }
+  return r;
+}
+
+// A hit or candidate pair with the capsule indices that produced it (for deterministic
+// tie-breaking: sub = bar capsule index, or -1).
+struct Hit {
+  BodyRef a;
+  BodyRef b;
+  std::pair<int, int> ka;  // RankKey of a and b: a's key < b's key
+  std::pair<int, int> kb;
+  int sub_a = -1;
+  int sub_b = -1;
+  PairResult r;
+  double threshold = 0.0;
+};
+
+bool HitLess(const Hit& x, const Hit& y) {
+  return std::tie(x.ka, x.kb, x.r.d, x.sub_a, x.sub_b) < std::tie(y.ka, y.kb, y.r.d, y.sub_a, y.sub_b);
+}
+
+// Order of bodies in a pair and in reports: moving cell bodies (robots, tools, gantries), then
+// the held bar, then fixed cell bodies (structure, supports), then bars; by index within each.
+std::pair<int, int> RankKey(const WorldData& w, const BodyRef& r) {
+  switch (r.type) {
+    case BodyRef::Type::kCellBody: return {w.bodies[r.index].frame != kCellFrame ? 0 : 2, r.index};
+    case BodyRef::Type::kHeldBar: return {1, r.index};
+    case BodyRef::Type::kBar: return {3, r.index};
+  }
+  return {4, r.index};
+}
+
+enum class Purpose { kCheck, kClearance };
+
+}  // namespace
+
+// FCL objects first, then the manager that points at them (members are destroyed in reverse).
+struct QueryContext::Impl {
+  std::vector<std::shared_ptr<fcl::CollisionGeometryd>> geometries;
+  std::vector<std::unique_ptr<AabbObject>> static_objects;  // fixed bodies, then bar capsules
+  std::unique_ptr<AabbObject> probe;
+  std::unique_ptr<fcl::DynamicAABBTreeCollisionManagerd> manager;
+
+  // Scratch.
+  std::vector<geometry::RigidTransform> poses;
+  std::vector<Prim> moving;  // parallel to WorldData::moving_bodies
+  std::vector<int> slot_of_body;
+  std::vector<Prim> held;  // the held bar's capsules
+  std::vector<Hit> hits;
+  std::vector<BarDistance> best_by_bar;
+  std::vector<std::pair<int, int>> best_sub;  // capsule indices of best_by_bar entries
+  std::vector<int> touched_bars;
+};
+
+namespace {
+
+// One query run: rules, narrowphase and recording, shared by both checkers.
+struct Run {
+  Run(const WorldData& w_in, QueryContext::Impl& ctx_in, const StateQuery& q_in) : w(w_in), ctx(ctx_in), q(q_in) {}
+  const WorldData& w;
+  QueryContext::Impl& ctx;
+  const StateQuery& q;
+  Purpose purpose = Purpose::kCheck;
+  ReportMode mode = ReportMode::kFirstCollision;
+  double cutoff = 0.0;
+  int held_bar = -1;
+  int tie_a = -1;
+  int tie_b = -1;
+  int tie_robot = -1;
+  bool stop = false;
+  bool have_best = false;
+  Hit best;
+
+  bool Present(int bar) const { return bar != held_bar && q.present.test(bar); }
+
+  bool AllowedRobotBar(const BodyData& body, int bar, bool is_held) const {
+    if (body.kind == BodyKind::kGripperJaw && is_held && q.held) {
+      for (const int r : q.held->gripping_robots) {
+        if (r == body.robot) return true;
+      }
+    }
+    if (body.kind == BodyKind::kToolNose && body.robot == tie_robot && (bar == tie_a || bar == tie_b)) {
+      return true;
+    }
+    return false;
+  }
+
+  void Consider(const Prim& pa, BodyRef ra, int sub_a, const Prim& pb, BodyRef rb, int sub_b, bool nominal,
+                double threshold) {
+    Hit h;
+    h.r = Distance(pa, pb, nominal, purpose == Purpose::kClearance);
+    h.threshold = threshold;
+    if (purpose == Purpose::kCheck) {
+      if (!(h.r.d < threshold)) return;
+    } else if (!(h.r.d - threshold <= cutoff)) {
+      return;
+    }
+    h.a = ra;
+    h.b = rb;
+    h.ka = RankKey(w, ra);
+    h.kb = RankKey(w, rb);
+    h.sub_a = sub_a;
+    h.sub_b = sub_b;
+    if (h.kb < h.ka) {
+      std::swap(h.a, h.b);
+      std::swap(h.ka, h.kb);
+      std::swap(h.sub_a, h.sub_b);
+      std::swap(h.r.pa, h.r.pb);
+    }
+    if (purpose == Purpose::kCheck) {
+      ctx.hits.push_back(h);
+      if (mode == ReportMode::kFirstCollision) stop = true;
+      return;
+    }
+    const double m = h.r.d - threshold;
+    const double bm = best.r.d - best.threshold;
+    if (!have_best ||
+        std::tie(m, h.ka, h.kb, h.sub_a, h.sub_b) < std::tie(bm, best.ka, best.kb, best.sub_a, best.sub_b)) {
+      best = h;
+      have_best = true;
+    }
+  }
+
+  static BodyRef Cell(int body) { return {BodyRef::Type::kCellBody, body}; }
+  BodyRef Held() const { return {BodyRef::Type::kHeldBar, held_bar}; }
+  static BodyRef Bar(int bar) { return {BodyRef::Type::kBar, bar}; }
+
+  void MovingVsMoving(int sa, int sb) {
+    Consider(ctx.moving[sa], Cell(w.moving_bodies[sa]), -1, ctx.moving[sb], Cell(w.moving_bodies[sb]), -1, false,
+             kTouchDistanceM);
+  }
+  void MovingVsFixed(int slot, int f) {
+    Consider(ctx.moving[slot], Cell(w.moving_bodies[slot]), -1, w.fixed_prims[f], Cell(w.fixed_bodies[f]), -1,
+             false, kTouchDistanceM);
+  }
+  void MovingVsSeg(int slot, int s) {
+    const int bar = w.segs[s].bar;
+    if (!Present(bar)) return;
+    const BodyData& body = w.bodies[w.moving_bodies[slot]];
+    if (AllowedRobotBar(body, bar, false)) return;
+    Consider(ctx.moving[slot], Cell(w.moving_bodies[slot]), -1, w.seg_prims[s], Bar(bar), s, false,
+             kTouchDistanceM);
+  }
+  void HeldVsMoving(int h, int slot) {
+    const BodyData& body = w.bodies[w.moving_bodies[slot]];
+    if (AllowedRobotBar(body, held_bar, true)) return;
+    Consider(ctx.held[h], Held(), h, ctx.moving[slot], Cell(w.moving_bodies[slot]), -1, false, kTouchDistanceM);
+  }
+  void HeldVsFixed(int h, int f) {
+    const BodyKind k = w.bodies[w.fixed_bodies[f]].kind;
+    if (k == BodyKind::kSupport || k == BodyKind::kFixture) {
+      Consider(ctx.held[h], Held(), h, w.fixed_prims[f], Cell(w.fixed_bodies[f]), -1, true,
+               -w.options.contact_tolerance_m);
+    } else {
+      Consider(ctx.held[h], Held(), h, w.fixed_prims[f], Cell(w.fixed_bodies[f]), -1, false, kTouchDistanceM);
+    }
+  }
+  void HeldVsSeg(int h, int s) {
+    const int bar = w.segs[s].bar;
+    if (!Present(bar)) return;
+    if (w.IsCrossingPair(held_bar, bar)) {
+      Consider(ctx.held[h], Held(), h, w.seg_prims[s], Bar(bar), s, true, -w.options.contact_tolerance_m);
+    } else {
+      Consider(ctx.held[h], Held(), h, w.seg_prims[s], Bar(bar), s, false, kTouchDistanceM);
+    }
+  }
+};
+
+// Broadphase callback data: which source prim is probing.
+struct ProbeData {
+  Run* run = nullptr;
+  const fcl::CollisionObjectd* probe = nullptr;
+  int num_fixed = 0;
+  enum class Source { kMoving, kHeld, kBarDistance } source = Source::kMoving;
+  int index = 0;
+  // kBarDistance
+  int bar = -1;
+  const BarMask* present = nullptr;
+  QueryContext::Impl* ctx = nullptr;
+  const WorldData* w = nullptr;
+};
+
+void UpdateBarDistance(QueryContext::Impl& ctx, const WorldData& w, const Prim& a, int sub_a, int s) {
+  const int c = w.segs[s].bar;
+  const Prim& b = w.seg_prims[s];
+  const SegmentClosest cl = ClosestSegmentSegment(a.p0, a.p1, b.p0, b.p1);
+  const double d = cl.distance_m - a.radius_nominal - b.radius_nominal;
+  BarDistance& e = ctx.best_by_bar[c];
+  if (e.neighbour >= 0) {
+    const auto& [sa, sb] = ctx.best_sub[c];
+    if (std::tie(d, sub_a, s) >= std::tie(e.distance_m, sa, sb)) return;
+  } else {
+    ctx.touched_bars.push_back(c);
+  }
+  e.neighbour = c;
+  e.neighbour_id = w.bars[c].id;
+  e.distance_m = d;
+  Eigen::Vector3d n = cl.c_a - cl.c_b;  // from the neighbour to the bar
+  if (cl.distance_m > 0.0) {
+    n /= cl.distance_m;
+  } else {
+    n = (a.p1 - a.p0).cross(b.p1 - b.p0);
+    n = n.norm() > 0.0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+  }
+  e.direction_Cell = n;
+  e.p_bar_Cell = cl.c_a - a.radius_nominal * n;
+  e.p_neighbour_Cell = cl.c_b + b.radius_nominal * n;
+  ctx.best_sub[c] = {sub_a, s};
+}
+
+bool ProbeCallback(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* cdata) {
+  auto* p = static_cast<ProbeData*>(cdata);
+  const fcl::CollisionObjectd* other = (o1 == p->probe) ? o2 : o1;
+  const int idx = static_cast<int>(reinterpret_cast<std::intptr_t>(other->getUserData()));
+  switch (p->source) {
+    case ProbeData::Source::kMoving:
+      if (idx < p->num_fixed) {
+        p->run->MovingVsFixed(p->index, idx);
+      } else {
+        p->run->MovingVsSeg(p->index, idx - p->num_fixed);
+      }
+      return p->run->stop;
+    case ProbeData::Source::kHeld:
+      if (idx < p->num_fixed) {
+        p->run->HeldVsFixed(p->index, idx);
+      } else {
+        p->run->HeldVsSeg(p->index, idx - p->num_fixed);
+      }
+      return p->run->stop;
+    case ProbeData::Source::kBarDistance: {
+      if (idx < p->num_fixed) return false;
+      const int s = idx - p->num_fixed;
+      const int c = p->w->segs[s].bar;
+      if (c == p->bar || !p->present->test(c)) return false;
+      UpdateBarDistance(*p->ctx, *p->w, p->ctx->held[p->index], p->w->bars[p->bar].first_seg + p->index, s);
+      return false;
+    }
+  }
+  return false;
+}
+
+void CheckWorldMatches(const CollisionWorld& world, const QueryContext& context) {
+  if (&world.data() != &context.world().data()) {
+    throw std::logic_error("collision query: the context was made for another world");
+  }
+}
+
+void CheckMask(const CollisionWorld& world, const BarMask& mask) {
+  if (mask.size() != world.num_bars()) {
+    throw std::logic_error("collision query: bar mask has " + std::to_string(mask.size()) +
+                           " bars, the world has " + std::to_string(world.num_bars()));
+  }
+}
+
+int ResolveBar(const CollisionWorld& world, model::RebarId id, const char* what) {
+  const int b = world.bar_index(id);
+  if (b < 0) {
+    throw std::invalid_argument(std::string("collision query: ") + what + " bar id " +
+                                std::to_string(id.value()) + " is not in the cage");
+  }
+  return b;
+}
+
+// Poses the moving bodies and the held bar, resolves the query's bars.
+void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::vector<geometry::RigidTransform>& X,
+             const StateQuery& query, Run* run) {
+  const WorldData& w = world.data();
+  if (static_cast<int>(X.size()) != world.num_frames()) {
+    throw std::logic_error("collision query: expected " + std::to_string(world.num_frames()) +
+                           " frame poses, got " + std::to_string(X.size()));
+  }
+  CheckMask(world, query.present);
+  for (std::size_t k = 0; k < w.moving_bodies.size(); ++k) {
+    const BodyData& b = w.bodies[w.moving_bodies[k]];
+    const geometry::RigidTransform& X_CellF = X[b.frame];
+    if (b.is_box) {
+      const geometry::RigidTransform X_CellBox = X_CellF * b.X_FrameBox;
+      ctx.moving[k] = internal::MakeBoxPrim(X_CellBox.rotation(), X_CellBox.translation(), b.half, b.half_nominal);
+    } else {
+      ctx.moving[k] = internal::MakeCapsulePrim(X_CellF * b.p0, X_CellF * b.p1, b.radius, b.radius_nominal);
+    }
+  }
+  ctx.held.clear();
+  if (query.held) {
+    const HeldBar& hb = *query.held;
+    run->held_bar = ResolveBar(world, hb.bar, "held");
+    geometry::RigidTransform X_CellRebar = hb.X_CellRebar;
+    if (hb.carrier_robot >= 0) {
+      if (hb.carrier_robot >= static_cast<int>(w.cell.tcp_frame.size()) ||
+          w.cell.tcp_frame[hb.carrier_robot] == kCellFrame) {
+        throw std::logic_error("collision query: robot " + std::to_string(hb.carrier_robot + 1) +
+                               " carries the held bar but has no TCP frame");
+      }
+      X_CellRebar = X[w.cell.tcp_frame[hb.carrier_robot]] * hb.X_TcpRebar;
+    }
+    const internal::BarData& bar = w.bars[run->held_bar];
+    for (int s = bar.first_seg; s < bar.first_seg + bar.num_segs; ++s) {
+      const BarSeg& seg = w.segs[s];
+      ctx.held.push_back(internal::MakeCapsulePrim(X_CellRebar * seg.p0_Rebar, X_CellRebar * seg.p1_Rebar,
+                                                   seg.radius, seg.radius_nominal));
+    }
+  }
+  if (query.tie) {
+    run->tie_a = ResolveBar(world, query.tie->bar_a, "tie");
+    run->tie_b = ResolveBar(world, query.tie->bar_b, "tie");
+    run->tie_robot = query.tie->robot;
+  }
+}
+
+// Runs every checked pair through `run`, with the context's checker.
+void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
+  const WorldData& w = world.data();
+  QueryContext::Impl& ctx = context.impl();
+  const int nm = static_cast<int>(w.moving_bodies.size());
+  const int nh = static_cast<int>(ctx.held.size());
+  const int nf = static_cast<int>(w.fixed_bodies.size());
+  const int ns = static_cast<int>(w.segs.size());
+  const double pad = kAabbPadM + (run.purpose == Purpose::kClearance ? run.cutoff : 0.0);
+
+  if (context.kind() == CheckerKind::kBruteForce) {
+    for (int a = 0; a < nm && !run.stop; ++a) {
+      for (int b = a + 1; b < nm && !run.stop; ++b) {
+        if (w.MovingPairChecked(w.moving_bodies[a], w.moving_bodies[b])) run.MovingVsMoving(a, b);
+      }
+    }
+    for (int h = 0; h < nh && !run.stop; ++h) {
+      for (int k = 0; k < nm && !run.stop; ++k) run.HeldVsMoving(h, k);
+    }
+    for (int k = 0; k < nm && !run.stop; ++k) {
+      for (int f = 0; f < nf && !run.stop; ++f) run.MovingVsFixed(k, f);
+      for (int s = 0; s < ns && !run.stop; ++s) run.MovingVsSeg(k, s);
+    }
+    for (int h = 0; h < nh && !run.stop; ++h) {
+      for (int f = 0; f < nf && !run.stop; ++f) run.HeldVsFixed(h, f);
+      for (int s = 0; s < ns && !run.stop; ++s) run.HeldVsSeg(h, s);
+    }
+    return;
+  }
+
+  for (const auto& [i, j] : w.moving_pairs) {
+    const int a = ctx.slot_of_body[i];
+    const int b = ctx.slot_of_body[j];
+    if (!ctx.moving[a].aabb.Inflated(pad).Overlaps(ctx.moving[b].aabb)) continue;
+    run.MovingVsMoving(a, b);
+    if (run.stop) return;
+  }
+  for (int h = 0; h < nh; ++h) {
+    const Aabb box = ctx.held[h].aabb.Inflated(pad);
+    for (int k = 0; k < nm; ++k) {
+      if (!box.Overlaps(ctx.moving[k].aabb)) continue;
+      run.HeldVsMoving(h, k);
+      if (run.stop) return;
+    }
+  }
+  ProbeData pd;
+  pd.run = &run;
+  pd.probe = ctx.probe.get();
+  pd.num_fixed = nf;
+  pd.source = ProbeData::Source::kMoving;
+  for (int k = 0; k < nm; ++k) {
+    pd.index = k;
+    ctx.probe->SetAabb(ctx.moving[k].aabb.Inflated(pad));
+    ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+    if (run.stop) return;
+  }
+  pd.source = ProbeData::Source::kHeld;
+  for (int h = 0; h < nh; ++h) {
+    pd.index = h;
+    ctx.probe->SetAabb(ctx.held[h].aabb.Inflated(pad));
+    ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+    if (run.stop) return;
+  }
+}
+
+std::string RefName(const CollisionWorld& world, const BodyRef& r) {
+  switch (r.type) {
+    case BodyRef::Type::kCellBody: return world.body_name(r.index);
+    case BodyRef::Type::kHeldBar: return "held " + world.bar_label(r.index);
+    case BodyRef::Type::kBar: return world.bar_label(r.index);
+  }
+  return "?";
+}
+
+CollisionPair ToPair(const CollisionWorld& world, const Hit& h) {
+  CollisionPair p;
+  p.a = h.a;
+  p.b = h.b;
+  p.description = RefName(world, h.a) + " vs " + RefName(world, h.b);
+  p.distance_m = h.r.d;
+  p.p_a_Cell = h.r.pa;
+  p.p_b_Cell = h.r.pb;
+  return p;
+}
+
+std::string Num(double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.17g", x);
+  return buf;
+}
+
+std::string PoseText(const geometry::RigidTransform& X) {
+  const Eigen::Vector4d q = X.quaternion_wxyz();
+  const Eigen::Vector3d& p = X.translation();
+  return "{xyz_m [" + Num(p.x()) + ", " + Num(p.y()) + ", " + Num(p.z()) + "], wxyz [" + Num(q[0]) + ", " +
+         Num(q[1]) + ", " + Num(q[2]) + ", " + Num(q[3]) + "]}";
+}
+
+std::string QueryText(const CollisionWorld& world, const StateQuery& query) {
+  std::string s;
+  if (query.held) {
+    const HeldBar& h = *query.held;
+    const int b = world.bar_index(h.bar);
+    s += "; held " + (b >= 0 ? world.bar_label(b) : "bar id " + std::to_string(h.bar.value()));
+    if (h.carrier_robot >= 0) {
+      s += " at robot " + std::to_string(h.carrier_robot + 1) + " TCP X_TcpRebar " + PoseText(h.X_TcpRebar);
+    } else {
+      s += " X_CellRebar " + PoseText(h.X_CellRebar);
+    }
+    s += " gripped by robots [";
+    for (std::size_t i = 0; i < h.gripping_robots.size(); ++i) {
+      s += (i ? ", " : "") + std::to_string(h.gripping_robots[i] + 1);
+    }
+    s += "]";
+  }
+  if (query.tie) {
+    s += "; tie bars ids " + std::to_string(query.tie->bar_a.value()) + ", " +
+         std::to_string(query.tie->bar_b.value()) + " by robot " + std::to_string(query.tie->robot + 1);
+  }
+  if (query.present.size() == world.num_bars()) {
+    s += "; bars present " + std::to_string(query.present.count()) + "/" + std::to_string(world.num_bars());
+    if (query.present.count() < world.num_bars()) {
+      s += ", absent ids [";
+      bool first = true;
+      for (int b = 0; b < world.num_bars(); ++b) {
+        if (query.present.test(b)) continue;
+        s += (first ? "" : ", ") + std::to_string(world.bar_id(b).value());
+        first = false;
+      }
+      s += "]";
+    }
+  }
+  return s;
+}
+
+std::string PosesText(const CollisionWorld& world, const std::vector<geometry::RigidTransform>& X,
+                      const StateQuery& query) {
+  std::string s = "frame poses [";
+  for (std::size_t i = 0; i < X.size(); ++i) s += (i ? ", " : "") + PoseText(X[i]);
+  return s + "]" + QueryText(world, query);
+}
+
+CollisionReport Finish(const CollisionWorld& world, QueryContext::Impl& ctx, ReportMode mode) {
+  CollisionReport report;
+  if (ctx.hits.empty()) return report;
+  report.valid = false;
+  if (mode == ReportMode::kAllCollisions) {
+    std::sort(ctx.hits.begin(), ctx.hits.end(), HitLess);
+    for (std::size_t i = 0; i < ctx.hits.size(); ++i) {
+      if (i > 0 && ctx.hits[i].ka == ctx.hits[i - 1].ka && ctx.hits[i].kb == ctx.hits[i - 1].kb) continue;
+      report.collisions.push_back(ToPair(world, ctx.hits[i]));
+    }
+  } else {
+    report.collisions.push_back(ToPair(world, ctx.hits.front()));
+  }
+  return report;
+}
+
+CollisionReport CheckPreparedPoses(const CollisionWorld& world, QueryContext& context,
+                                   const std::vector<geometry::RigidTransform>& X, const StateQuery& query,
+                                   ReportMode mode) {
+  QueryContext::Impl& ctx = context.impl();
+  Run run(world.data(), ctx, query);
+  run.purpose = Purpose::kCheck;
+  run.mode = mode;
+  Prepare(world, ctx, X, query, &run);
+  ctx.hits.clear();
+  Enumerate(world, context, run);
+  return Finish(world, ctx, mode);
+}
+
+void ValidateQ(const CollisionWorld& world, const Eigen::VectorXd& q) {
+  const CellKinematics* k = world.kinematics();
+  if (k == nullptr) throw std::logic_error("collision query: the world has no kinematics; use CheckPoses");
+  if (q.size() != k->num_joints()) {
+    throw std::logic_error("collision query: expected " + std::to_string(k->num_joints()) + " joints, got " +
+                           std::to_string(q.size()));
+  }
+  if (!q.allFinite()) throw std::logic_error("collision query: the joint vector has a NaN or infinity");
+}
+
+Clearance ClearanceOfPoses(const CollisionWorld& world, QueryContext& context,
+                           const std::vector<geometry::RigidTransform>& X, const StateQuery& query, double cutoff_m) {
+  if (!(cutoff_m >= 0.0) || !std::isfinite(cutoff_m)) {
+    throw std::logic_error("collision query: clearance cutoff must be finite and >= 0");
+  }
+  QueryContext::Impl& ctx = context.impl();
+  Run run(world.data(), ctx, query);
+  run.purpose = Purpose::kClearance;
+  run.cutoff = cutoff_m;
+  Prepare(world, ctx, X, query, &run);
+  Enumerate(world, context, run);
+  Clearance c;
+  c.clearance_m = cutoff_m;
+  if (run.have_best) {
+    c.found = true;
+    c.clearance_m = run.best.r.d - run.best.threshold;
+    c.pair = ToPair(world, run.best);
+  }
+  return c;
+}
+
+}  // namespace
+
+HeldBar HeldBar::InCell(model::RebarId bar, const geometry::RigidTransform& X_CellRebar,
+                        std::vector<int> gripping_robots) {
+  HeldBar h;
+  h.bar = bar;
+  h.carrier_robot = -1;
+  h.X_CellRebar = X_CellRebar;
+  h.gripping_robots = std::move(gripping_robots);
+  return h;
+}
+
+HeldBar HeldBar::AtTcp(model::RebarId bar, int carrier_robot, const geometry::RigidTransform& X_TcpRebar,
+                       std::vector<int> gripping_robots) {
+  HeldBar h;
+  h.bar = bar;
+  h.carrier_robot = carrier_robot;
+  h.X_TcpRebar = X_TcpRebar;
+  h.gripping_robots = std::move(gripping_robots);
+  return h;
+}
+
+std::string CollisionReport::Describe() const {
+  if (valid) return "valid";
+  std::string s = "collision: ";
+  for (std::size_t i = 0; i < collisions.size(); ++i) {
+    s += (i ? "; " : "") + collisions[i].description + " (distance " + Num(collisions[i].distance_m) + " m)";
+  }
+  if (!state.empty()) s += " at " + state;
+  return s;
+}
+
+QueryContext::QueryContext(const CollisionWorld& world, CheckerKind kind)
+    : world_(world), kind_(kind), impl_(std::make_unique<Impl>()) {
+  const WorldData& w = world.data();
+  Impl& c = *impl_;
+  c.moving.resize(w.moving_bodies.size());
+  c.slot_of_body.assign(w.bodies.size(), -1);
+  for (std::size_t k = 0; k < w.moving_bodies.size(); ++k) c.slot_of_body[w.moving_bodies[k]] = static_cast<int>(k);
+  c.best_by_bar.resize(w.bars.size());
+  c.best_sub.resize(w.bars.size());
+  c.poses.resize(w.cell.frames.size());
+  if (kind == CheckerKind::kBruteForce) return;
+
+  // Per-context FCL geometry: CollisionObject's constructor writes into its geometry
+  // (computeLocalAABB), so geometry is never shared between contexts.
+  auto add = [&c](std::shared_ptr<fcl::CollisionGeometryd> g, const fcl::Transform3d& tf, const Aabb& box,
+                  int index) {
+    auto obj = std::make_unique<AabbObject>(g, tf);
+    obj->SetAabb(box.Inflated(kAabbPadM));
+    obj->setUserData(reinterpret_cast<void*>(static_cast<std::intptr_t>(index)));
+    c.geometries.push_back(std::move(g));
+    c.static_objects.push_back(std::move(obj));
+  };
+  int index = 0;
+  for (const Prim& p : w.fixed_prims) {
+    if (p.is_box) {
+      add(std::make_shared<fcl::Boxd>(2.0 * p.half), BoxTransform(p), p.aabb, index++);
+    } else {
+      add(std::make_shared<fcl::Capsuled>(p.radius, (p.p1 - p.p0).norm()), CapsuleTransform(p.p0, p.p1), p.aabb,
+          index++);
+    }
+  }
+  for (const Prim& p : w.seg_prims) {
+    add(std::make_shared<fcl::Capsuled>(p.radius, (p.p1 - p.p0).norm()), CapsuleTransform(p.p0, p.p1), p.aabb,
+        index++);
+  }
+  auto probe_geometry = std::make_shared<fcl::Sphered>(1e-3);
+  c.geometries.push_back(probe_geometry);
+  c.probe = std::make_unique<AabbObject>(probe_geometry);
+  c.manager = std::make_unique<fcl::DynamicAABBTreeCollisionManagerd>();
+  std::vector<fcl::CollisionObjectd*> objects;
+  objects.reserve(c.static_objects.size());
+  for (auto& o : c.static_objects) objects.push_back(o.get());
+  c.manager->registerObjects(objects);
+  c.manager->setup();
+}
+
+QueryContext::~QueryContext() = default;
+QueryContext::QueryContext(QueryContext&&) noexcept = default;
+QueryContext& QueryContext::operator=(QueryContext&&) noexcept = default;
+
+CollisionReport CheckPoses(const CollisionWorld& world, QueryContext& context,
+                           const std::vector<geometry::RigidTransform>& X_CellFrame, const StateQuery& query,
+                           ReportMode mode) {
+  CheckWorldMatches(world, context);
+  CollisionReport r = CheckPreparedPoses(world, context, X_CellFrame, query, mode);
+  if (!r.valid) r.state = PosesText(world, X_CellFrame, query);
+  return r;
+}
+
+CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+                           const StateQuery& query, ReportMode mode) {
+  CheckWorldMatches(world, context);
+  ValidateQ(world, q);
+  QueryContext::Impl& ctx = context.impl();
+  world.kinematics()->ComputeFramePoses(q, &ctx.poses);
+  CollisionReport r = CheckPreparedPoses(world, context, ctx.poses, query, mode);
+  if (!r.valid) r.state = DescribeState(world, q, query);
+  return r;
+}
+
+bool IsStateValid(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+                  const StateQuery& query) {
+  CheckWorldMatches(world, context);
+  ValidateQ(world, q);
+  QueryContext::Impl& ctx = context.impl();
+  world.kinematics()->ComputeFramePoses(q, &ctx.poses);
+  return CheckPreparedPoses(world, context, ctx.poses, query, ReportMode::kFirstCollision).valid;
+}
+
+Clearance StateClearance(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+                         const StateQuery& query, double cutoff_m) {
+  CheckWorldMatches(world, context);
+  ValidateQ(world, q);
+  QueryContext::Impl& ctx = context.impl();
+  world.kinematics()->ComputeFramePoses(q, &ctx.poses);
+  return ClearanceOfPoses(world, context, ctx.poses, query, cutoff_m);
+}
+
+Clearance PosesClearance(const CollisionWorld& world, QueryContext& context,
+                         const std::vector<geometry::RigidTransform>& X_CellFrame, const StateQuery& query,
+                         double cutoff_m) {
+  CheckWorldMatches(world, context);
+  return ClearanceOfPoses(world, context, X_CellFrame, query, cutoff_m);
+}
+
+std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, QueryContext& context,
+                                               model::RebarId bar_id, const geometry::RigidTransform& X_CellRebar,
+                                               const BarMask& present, double cutoff_m) {
+  CheckWorldMatches(world, context);
+  CheckMask(world, present);
+  if (!(cutoff_m >= 0.0) || !std::isfinite(cutoff_m)) {
+    throw std::logic_error("collision query: distance cutoff must be finite and >= 0");
+  }
+  const WorldData& w = world.data();
+  QueryContext::Impl& ctx = context.impl();
+  const int bar = ResolveBar(world, bar_id, "distance query");
+  const internal::BarData& bd = w.bars[bar];
+  ctx.held.clear();
+  for (int s = bd.first_seg; s < bd.first_seg + bd.num_segs; ++s) {
+    const BarSeg& seg = w.segs[s];
+    // Nominal radius in both slots: distances between bars are between nominal surfaces.
+    ctx.held.push_back(internal::MakeCapsulePrim(X_CellRebar * seg.p0_Rebar, X_CellRebar * seg.p1_Rebar,
+                                                 seg.radius_nominal, seg.radius_nominal));
+  }
+  for (const int c : ctx.touched_bars) ctx.best_by_bar[c].neighbour = -1;
+  ctx.touched_bars.clear();
+  const int nh = static_cast<int>(ctx.held.size());
+  if (context.kind() == CheckerKind::kBruteForce) {
+    for (int h = 0; h < nh; ++h) {
+      for (int s = 0; s < static_cast<int>(w.segs.size()); ++s) {
+        const int c = w.segs[s].bar;
+        if (c == bar || !present.test(c)) continue;
+        UpdateBarDistance(ctx, w, ctx.held[h], bd.first_seg + h, s);
+      }
+    }
+  } else {
+    ProbeData pd;
+    pd.probe = ctx.probe.get();
+    pd.num_fixed = static_cast<int>(w.fixed_bodies.size());
+    pd.source = ProbeData::Source::kBarDistance;
+    pd.bar = bar;
+    pd.present = &present;
+    pd.ctx = &ctx;
+    pd.w = &w;
+    for (int h = 0; h < nh; ++h) {
+      pd.index = h;
+      // The static AABBs are of the inflated bars, which contain the nominal ones.
+      ctx.probe->SetAabb(ctx.held[h].aabb.Inflated(cutoff_m + kAabbPadM));
+      ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+    }
+  }
+  std::vector<BarDistance> out;
+  std::sort(ctx.touched_bars.begin(), ctx.touched_bars.end());
+  for (const int c : ctx.touched_bars) {
+    if (ctx.best_by_bar[c].distance_m <= cutoff_m) out.push_back(ctx.best_by_bar[c]);
+  }
+  return out;
+}
+
+MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q_from,
+                        const Eigen::VectorXd& q_to, const StateQuery& query, const MotionOptions& options) {
+  CheckWorldMatches(world, context);
+  ValidateQ(world, q_from);
+  ValidateQ(world, q_to);
+  if (!(options.max_point_step_m > 0.0) || !(options.max_joint_step_rad > 0.0)) {
+    throw std::logic_error("collision query: motion resolution must be > 0");
+  }
+  const CellKinematics& kin = *world.kinematics();
+  std::vector<double> payload;
+  if (query.held && query.held->carrier_robot >= 0) {
+    const int b = ResolveBar(world, query.held->bar, "held");
+    payload.assign(static_cast<std::size_t>(query.held->carrier_robot) + 1, 0.0);
+    payload[query.held->carrier_robot] =
+        query.held->X_TcpRebar.translation().norm() + world.data().bars[b].max_extent_from_origin;
+  }
+  MotionCheck m;
+  m.travel_bound_m = kin.PointTravelBound(q_from, q_to, payload);
+  const double by_travel = std::ceil(m.travel_bound_m / options.max_point_step_m);
+  const double by_joint = std::ceil(kin.MaxRevoluteChange(q_from, q_to) / options.max_joint_step_rad);
+  const double steps = std::max({1.0, by_travel, by_joint});
+  if (!(steps < 1e8)) throw std::logic_error("collision query: motion segment needs more than 1e8 steps");
+  m.num_steps = static_cast<int>(steps);
+  QueryContext::Impl& ctx = context.impl();
+  Eigen::VectorXd q(q_from.size());
+  for (int i = 0; i <= m.num_steps; ++i) {
+    const double t = static_cast<double>(i) / m.num_steps;
+    q = q_from + t * (q_to - q_from);
+    if (i == m.num_steps) q = q_to;
+    kin.ComputeFramePoses(q, &ctx.poses);
+    CollisionReport r = CheckPreparedPoses(world, context, ctx.poses, query, ReportMode::kFirstCollision);
+    if (!r.valid) {
+      r.state = DescribeState(world, q, query);
+      m.valid = false;
+      m.first_invalid_step = i;
+      m.t_first_invalid = t;
+      m.q_first_invalid = q;
+      m.report = std::move(r);
+      return m;
+    }
+  }
+  return m;
+}
+
+std::string DescribeState(const CollisionWorld& world, const Eigen::VectorXd& q, const StateQuery& query) {
+  std::string s = "q [";
+  for (Eigen::Index i = 0; i < q.size(); ++i) s += (i ? ", " : "") + Num(q[i]);
+  return s + "]" + QueryText(world, query);
+}
+
+}  // namespace rebarcell::collision

@@ -1,0 +1,103 @@
+#pragma once
+// Internal: the data of a CollisionWorld, shared by the world and the query implementation.
+// Not API: include collision_world.h instead. No FCL here.
+
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/collision/collision_world.h"
+
+namespace rebarcell::collision::internal {
+
+struct Aabb {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();
+  Eigen::Vector3d hi = Eigen::Vector3d::Zero();
+  bool Overlaps(const Aabb& o) const {
+    return (lo.array() <= o.hi.array()).all() && (o.lo.array() <= hi.array()).all();
+  }
+  Aabb Inflated(double d) const { return {lo.array() - d, hi.array() + d}; }
+};
+
+// A primitive placed in the cell frame: a capsule (segment p0-p1, radius) or a box.
+struct Prim {
+  bool is_box = false;
+  Eigen::Vector3d p0 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d p1 = Eigen::Vector3d::Zero();
+  double radius = 0.0;          // inflated
+  double radius_nominal = 0.0;  // without margin
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // box axes in the cell
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();          // inflated half extents
+  Eigen::Vector3d half_nominal = Eigen::Vector3d::Zero();  // without margin
+  Aabb aabb;                                                // of the inflated shape
+};
+
+// A cell body with its margin applied, in its frame's coordinates.
+struct BodyData {
+  std::string name;  // full name for reports
+  BodyKind kind = BodyKind::kStructure;
+  int robot = -1;
+  FrameIndex frame = kCellFrame;
+  bool is_box = false;
+  Eigen::Vector3d p0 = Eigen::Vector3d::Zero();  // capsule, frame coordinates
+  Eigen::Vector3d p1 = Eigen::Vector3d::Zero();
+  double radius = 0.0;
+  double radius_nominal = 0.0;
+  geometry::RigidTransform X_FrameBox;  // box
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();
+  Eigen::Vector3d half_nominal = Eigen::Vector3d::Zero();
+};
+
+struct BarData {
+  model::RebarId id;
+  std::string label;  // "bar A-17"
+  double radius_nominal = 0.0;
+  geometry::RigidTransform X_CellRebar;
+  int first_seg = 0;
+  int num_segs = 0;
+  std::vector<int> crossing_partners;  // sorted bar indices
+  double max_extent_from_origin = 0.0;  // max |p_Rebar| + radius over its capsules
+};
+
+// One capsule of a bar's chain, in the bar's Rebar frame.
+struct BarSeg {
+  int bar = 0;
+  Eigen::Vector3d p0_Rebar = Eigen::Vector3d::Zero();
+  Eigen::Vector3d p1_Rebar = Eigen::Vector3d::Zero();
+  double radius_nominal = 0.0;  // d/2, plus the chord error on bend arcs
+  double radius = 0.0;          // radius_nominal + bar margin
+};
+
+struct WorldData {
+  WorldOptions options;
+  CellCollisionGeometry cell;
+  std::shared_ptr<const CellKinematics> kinematics;
+  geometry::RigidTransform X_CellCage;
+
+  std::vector<BodyData> bodies;
+  std::vector<int> moving_bodies;  // indices into bodies
+  std::vector<int> fixed_bodies;   // indices into bodies
+  std::vector<Prim> fixed_prims;   // parallel to fixed_bodies, in the cell
+  // Pairs (i, j), i < j, of moving bodies that are checked against each other.
+  std::vector<std::pair<int, int>> moving_pairs;
+
+  std::vector<BarData> bars;
+  std::vector<BarSeg> segs;
+  std::vector<Prim> seg_prims;  // parallel to segs, at the bars' places in the cell
+  std::unordered_map<std::int64_t, int> bar_index;
+
+  // True when bodies a and b (both moving) are checked against each other.
+  bool MovingPairChecked(int a, int b) const;
+  bool IsCrossingPair(int bar_a, int bar_b) const;
+};
+
+Prim MakeCapsulePrim(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double radius,
+                     double radius_nominal);
+Prim MakeBoxPrim(const Eigen::Matrix3d& R, const Eigen::Vector3d& center, const Eigen::Vector3d& half,
+                 const Eigen::Vector3d& half_nominal);
+
+}  // namespace rebarcell::collision::internal
