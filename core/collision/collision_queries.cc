@@ -192,6 +192,7 @@ struct Run {
   int tie_a = -1;
   int tie_b = -1;
   int tie_robot = -1;
+  bool with_robots = true;  // false: the held bar alone against bars and fixed structure
   bool stop = false;
   bool have_best = false;
   Hit best;
@@ -390,12 +391,16 @@ int ResolveBar(const CollisionWorld& world, model::RebarId id, const char* what)
 void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::vector<geometry::RigidTransform>& X,
              const StateQuery& query, Run* run) {
   const WorldData& w = world.data();
-  if (static_cast<int>(X.size()) != world.num_frames()) {
+  CheckMask(world, query.present);
+  if (!run->with_robots) {
+    if (!query.held || query.held->carrier_robot >= 0) {
+      throw std::logic_error("collision query: a bar-alone check needs a bar fixed in the cell");
+    }
+  } else if (static_cast<int>(X.size()) != world.num_frames()) {
     throw std::logic_error("collision query: expected " + std::to_string(world.num_frames()) +
                            " frame poses, got " + std::to_string(X.size()));
   }
-  CheckMask(world, query.present);
-  for (std::size_t k = 0; k < w.moving_bodies.size(); ++k) {
+  for (std::size_t k = 0; run->with_robots && k < w.moving_bodies.size(); ++k) {
     const BodyData& b = w.bodies[w.moving_bodies[k]];
     const geometry::RigidTransform& X_CellF = X[b.frame];
     if (b.is_box) {
@@ -436,7 +441,7 @@ void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::ve
 void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
   const WorldData& w = world.data();
   QueryContext::Impl& ctx = context.impl();
-  const int nm = static_cast<int>(w.moving_bodies.size());
+  const int nm = run.with_robots ? static_cast<int>(w.moving_bodies.size()) : 0;
   const int nh = static_cast<int>(ctx.held.size());
   const int nf = static_cast<int>(w.fixed_bodies.size());
   const int ns = static_cast<int>(w.segs.size());
@@ -463,6 +468,7 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
   }
 
   for (const auto& [i, j] : w.moving_pairs) {
+    if (nm == 0) break;
     const int a = ctx.slot_of_body[i];
     const int b = ctx.slot_of_body[j];
     if (!ctx.moving[a].aabb.Inflated(pad).Overlaps(ctx.moving[b].aabb)) continue;
@@ -722,6 +728,23 @@ CollisionReport CheckPoses(const CollisionWorld& world, QueryContext& context,
   CheckWorldMatches(world, context);
   CollisionReport r = CheckPreparedPoses(world, context, X_CellFrame, query, mode);
   if (!r.valid) r.state = PosesText(world, X_CellFrame, query);
+  return r;
+}
+
+CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context, model::RebarId bar,
+                             const geometry::RigidTransform& X_CellRebar, const BarMask& present, ReportMode mode) {
+  CheckWorldMatches(world, context);
+  const StateQuery query{present, HeldBar::InCell(bar, X_CellRebar, {}), {}};
+  QueryContext::Impl& ctx = context.impl();
+  Run run(world.data(), ctx, query);
+  run.purpose = Purpose::kCheck;
+  run.mode = mode;
+  run.with_robots = false;
+  Prepare(world, ctx, ctx.poses, query, &run);
+  ctx.hits.clear();
+  Enumerate(world, context, run);
+  CollisionReport r = Finish(world, ctx, mode);
+  if (!r.valid) r.state = "bar alone" + QueryText(world, query);
   return r;
 }
 

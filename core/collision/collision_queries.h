@@ -111,6 +111,13 @@ CollisionReport CheckPoses(const CollisionWorld& world, QueryContext& context,
                            const std::vector<geometry::RigidTransform>& X_CellFrame,
                            const StateQuery& query, ReportMode mode = ReportMode::kFirstCollision);
 
+// Checks bar `bar` alone at pose X_CellRebar against the bars in `present` (not itself) and the
+// fixed structure, with the held-bar rules (crossing partners, supports and fixture within the
+// contact tolerance) and no robots: for the rebar path, before robots are planned.
+CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context, model::RebarId bar,
+                             const geometry::RigidTransform& X_CellRebar, const BarMask& present,
+                             ReportMode mode = ReportMode::kFirstCollision);
+
 // Checks the cell state q (world.kinematics() joint order; 27 joints for the default cell).
 // Throws std::logic_error when the world has no kinematics or q has the wrong size or a NaN.
 CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
