@@ -82,6 +82,10 @@ struct CellCollisionGeometry {
   // links, never-touching links of ARCHITECTURE.md §4, a tool and its flange link, a base and
   // its ram). Bodies on the same frame are never checked against each other either.
   std::vector<std::pair<FrameIndex, FrameIndex>> skipped_frame_pairs;
+  // Pairs of bodies (indices into `bodies`) of one robot that are never checked against each
+  // other: pairs that collide in every configuration (MoveIt's "always" pairs; see
+  // CellCollisionGeometryFrom), which would otherwise make every state invalid.
+  std::vector<std::pair<int, int>> skipped_body_pairs;
   // Per robot (0-based): the frame of its TCP, used for bars held at the grip (kCellFrame when
   // the robot has no TCP frame in this description).
   std::vector<FrameIndex> tcp_frame;

@@ -213,6 +213,7 @@ struct Run {
 
   void Consider(const Prim& pa, BodyRef ra, int sub_a, const Prim& pb, BodyRef rb, int sub_b, bool nominal,
                 double threshold) {
+    if (internal::SpheresApart(pa, pb, purpose == Purpose::kCheck ? threshold : threshold + cutoff)) return;
     Hit h;
     h.r = Distance(pa, pb, nominal, purpose == Purpose::kClearance);
     h.threshold = threshold;
@@ -302,13 +303,15 @@ struct ProbeData {
   // kBarDistance
   int bar = -1;
   const BarMask* present = nullptr;
+  double cutoff = 0.0;
   QueryContext::Impl* ctx = nullptr;
   const WorldData* w = nullptr;
 };
 
-void UpdateBarDistance(QueryContext::Impl& ctx, const WorldData& w, const Prim& a, int sub_a, int s) {
+void UpdateBarDistance(QueryContext::Impl& ctx, const WorldData& w, const Prim& a, int sub_a, int s, double cutoff) {
   const int c = w.segs[s].bar;
   const Prim& b = w.seg_prims[s];
+  if (internal::SpheresApart(a, b, cutoff)) return;  // farther than the cut-off: never reported
   const SegmentClosest cl = ClosestSegmentSegment(a.p0, a.p1, b.p0, b.p1);
   const double d = cl.distance_m - a.radius_nominal - b.radius_nominal;
   BarDistance& e = ctx.best_by_bar[c];
@@ -358,7 +361,8 @@ bool ProbeCallback(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* c
       const int s = idx - p->num_fixed;
       const int c = p->w->segs[s].bar;
       if (c == p->bar || !p->present->test(c)) return false;
-      UpdateBarDistance(*p->ctx, *p->w, p->ctx->held[p->index], p->w->bars[p->bar].first_seg + p->index, s);
+      UpdateBarDistance(*p->ctx, *p->w, p->ctx->held[p->index], p->w->bars[p->bar].first_seg + p->index, s,
+                        p->cutoff);
       return false;
     }
   }
@@ -609,7 +613,7 @@ CollisionReport CheckPreparedPoses(const CollisionWorld& world, QueryContext& co
   return Finish(world, ctx, mode);
 }
 
-void ValidateQ(const CollisionWorld& world, const Eigen::VectorXd& q) {
+void ValidateQ(const CollisionWorld& world, const JointVector& q) {
   const CellKinematics* k = world.kinematics();
   if (k == nullptr) throw std::logic_error("collision query: the world has no kinematics; use CheckPoses");
   if (q.size() != k->num_joints()) {
@@ -748,7 +752,7 @@ CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context,
   return r;
 }
 
-CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, const JointVector& q,
                            const StateQuery& query, ReportMode mode) {
   CheckWorldMatches(world, context);
   ValidateQ(world, q);
@@ -759,7 +763,7 @@ CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, c
   return r;
 }
 
-bool IsStateValid(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+bool IsStateValid(const CollisionWorld& world, QueryContext& context, const JointVector& q,
                   const StateQuery& query) {
   CheckWorldMatches(world, context);
   ValidateQ(world, q);
@@ -768,7 +772,7 @@ bool IsStateValid(const CollisionWorld& world, QueryContext& context, const Eige
   return CheckPreparedPoses(world, context, ctx.poses, query, ReportMode::kFirstCollision).valid;
 }
 
-Clearance StateClearance(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+Clearance StateClearance(const CollisionWorld& world, QueryContext& context, const JointVector& q,
                          const StateQuery& query, double cutoff_m) {
   CheckWorldMatches(world, context);
   ValidateQ(world, q);
@@ -811,7 +815,7 @@ std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, Quer
       for (int s = 0; s < static_cast<int>(w.segs.size()); ++s) {
         const int c = w.segs[s].bar;
         if (c == bar || !present.test(c)) continue;
-        UpdateBarDistance(ctx, w, ctx.held[h], bd.first_seg + h, s);
+        UpdateBarDistance(ctx, w, ctx.held[h], bd.first_seg + h, s, cutoff_m);
       }
     }
   } else {
@@ -821,6 +825,7 @@ std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, Quer
     pd.source = ProbeData::Source::kBarDistance;
     pd.bar = bar;
     pd.present = &present;
+    pd.cutoff = cutoff_m;
     pd.ctx = &ctx;
     pd.w = &w;
     for (int h = 0; h < nh; ++h) {
@@ -838,8 +843,8 @@ std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, Quer
   return out;
 }
 
-MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q_from,
-                        const Eigen::VectorXd& q_to, const StateQuery& query, const MotionOptions& options) {
+MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, const JointVector& q_from,
+                        const JointVector& q_to, const StateQuery& query, const MotionOptions& options) {
   CheckWorldMatches(world, context);
   ValidateQ(world, q_from);
   ValidateQ(world, q_to);
@@ -882,7 +887,7 @@ MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, cons
   return m;
 }
 
-std::string DescribeState(const CollisionWorld& world, const Eigen::VectorXd& q, const StateQuery& query) {
+std::string DescribeState(const CollisionWorld& world, const JointVector& q, const StateQuery& query) {
   std::string s = "q [";
   for (Eigen::Index i = 0; i < q.size(); ++i) s += (i ? ", " : "") + Num(q[i]);
   return s + "]" + QueryText(world, query);

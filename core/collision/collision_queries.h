@@ -120,11 +120,11 @@ CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context,
 
 // Checks the cell state q (world.kinematics() joint order; 27 joints for the default cell).
 // Throws std::logic_error when the world has no kinematics or q has the wrong size or a NaN.
-CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, const JointVector& q,
                            const StateQuery& query, ReportMode mode = ReportMode::kFirstCollision);
 
 // CheckState(...).valid, stopping at the first collision.
-bool IsStateValid(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+bool IsStateValid(const CollisionWorld& world, QueryContext& context, const JointVector& q,
                   const StateQuery& query);
 
 // The smallest clearance of a state over every checked pair: clearance_m = signed distance minus
@@ -137,7 +137,7 @@ struct Clearance {
   double clearance_m = 0.0;
   CollisionPair pair;  // the closest pair when found
 };
-Clearance StateClearance(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q,
+Clearance StateClearance(const CollisionWorld& world, QueryContext& context, const JointVector& q,
                          const StateQuery& query, double cutoff_m);
 Clearance PosesClearance(const CollisionWorld& world, QueryContext& context,
                          const std::vector<geometry::RigidTransform>& X_CellFrame, const StateQuery& query,
@@ -184,10 +184,10 @@ struct MotionCheck {
 // Checks the straight joint-space segment q_from -> q_to (both ends included) at the resolution
 // of `options`, in order from q_from, and stops at the first invalid state. A held bar carried
 // at a TCP moves with its robot; one fixed in the cell stays where it is.
-MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, const Eigen::VectorXd& q_from,
-                        const Eigen::VectorXd& q_to, const StateQuery& query, const MotionOptions& options = {});
+MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, const JointVector& q_from,
+                        const JointVector& q_to, const StateQuery& query, const MotionOptions& options = {});
 
 // The query and state as text at full precision, for failure messages.
-std::string DescribeState(const CollisionWorld& world, const Eigen::VectorXd& q, const StateQuery& query);
+std::string DescribeState(const CollisionWorld& world, const JointVector& q, const StateQuery& query);
 
 }  // namespace rebarcell::collision

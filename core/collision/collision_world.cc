@@ -71,6 +71,8 @@ Prim MakeCapsulePrim(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, doubl
   p.radius_nominal = radius_nominal;
   p.aabb.lo = p0.cwiseMin(p1).array() - radius;
   p.aabb.hi = p0.cwiseMax(p1).array() + radius;
+  p.sphere_center = 0.5 * (p0 + p1);
+  p.sphere_radius = 0.5 * (p1 - p0).norm() + std::max(radius, radius_nominal);
   return p;
 }
 
@@ -85,6 +87,8 @@ Prim MakeBoxPrim(const Eigen::Matrix3d& R, const Eigen::Vector3d& center, const 
   const Eigen::Vector3d e = R.cwiseAbs() * half;
   p.aabb.lo = center - e;
   p.aabb.hi = center + e;
+  p.sphere_center = center;
+  p.sphere_radius = half.cwiseMax(half_nominal).norm();
   return p;
 }
 
@@ -96,6 +100,9 @@ bool WorldData::MovingPairChecked(int a, int b) const {
   if (A.robot >= 0 && A.robot == B.robot) {
     for (const auto& [f, g] : cell.skipped_frame_pairs) {
       if ((f == A.frame && g == B.frame) || (f == B.frame && g == A.frame)) return false;
+    }
+    for (const auto& [i, j] : cell.skipped_body_pairs) {
+      if ((i == a && j == b) || (i == b && j == a)) return false;
     }
   }
   return true;
@@ -282,6 +289,12 @@ CollisionWorld::CollisionWorld(CellCollisionGeometry cell, std::shared_ptr<const
     if (f < 0 || f >= num_frames || g < 0 || g >= num_frames) {
       throw std::invalid_argument("collision world: skipped frame pair (" + std::to_string(f) + ", " +
                                   std::to_string(g) + ") names an unknown frame");
+    }
+  }
+  for (const auto& [i, j] : cell.skipped_body_pairs) {
+    if (i < 0 || j < 0 || i >= static_cast<int>(cell.bodies.size()) || j >= static_cast<int>(cell.bodies.size())) {
+      throw std::invalid_argument("collision world: skipped body pair (" + std::to_string(i) + ", " +
+                                  std::to_string(j) + ") names an unknown body");
     }
   }
   for (const FrameIndex f : cell.tcp_frame) {

@@ -40,6 +40,9 @@ struct WorldOptions {
   double chord_error_m = geometry::kDefaultChordErrorM;
 };
 
+// A joint vector argument: accepts Eigen::VectorXd, kinematics::CellQ or a segment, no copy.
+using JointVector = Eigen::Ref<const Eigen::VectorXd>;
+
 // Two inflated shapes closer than this collide (so exact touching is a collision).
 inline constexpr double kTouchDistanceM = 1e-9;
 
@@ -53,15 +56,15 @@ class CellKinematics {
   // Length of the joint vector (27 for the default cell).
   virtual int num_joints() const = 0;
   // X_CellFrame for every frame of the geometry, in its order. `q` has num_joints() entries.
-  virtual void ComputeFramePoses(const Eigen::VectorXd& q,
+  virtual void ComputeFramePoses(const JointVector& q,
                                  std::vector<geometry::RigidTransform>* X_CellFrame) const = 0;
   // An upper bound (m) on how far any point of any body moves while q goes linearly from q_a to
   // q_b, including a payload held at robot r's TCP whose points lie within
   // payload_radius_m[r] of that TCP (0 when robot r carries nothing; may be empty).
-  virtual double PointTravelBound(const Eigen::VectorXd& q_a, const Eigen::VectorXd& q_b,
+  virtual double PointTravelBound(const JointVector& q_a, const JointVector& q_b,
                                   const std::vector<double>& payload_radius_m) const = 0;
   // Largest change (rad) of any revolute joint between q_a and q_b.
-  virtual double MaxRevoluteChange(const Eigen::VectorXd& q_a, const Eigen::VectorXd& q_b) const = 0;
+  virtual double MaxRevoluteChange(const JointVector& q_a, const JointVector& q_b) const = 0;
 };
 
 // Which bars of the cage are in the scene: one bit per bar, indexed by the world's bar index

@@ -34,7 +34,16 @@ struct Prim {
   Eigen::Vector3d half = Eigen::Vector3d::Zero();          // inflated half extents
   Eigen::Vector3d half_nominal = Eigen::Vector3d::Zero();  // without margin
   Aabb aabb;                                                // of the inflated shape
+  Eigen::Vector3d sphere_center = Eigen::Vector3d::Zero();  // bounding sphere of the inflated shape
+  double sphere_radius = 0.0;
 };
+
+// True when the bounding spheres prove the two shapes farther apart than `limit` (so their
+// distance, inflated or nominal, exceeds `limit`): an exact early-out of the narrowphase.
+inline bool SpheresApart(const Prim& a, const Prim& b, double limit) {
+  const double reach = a.sphere_radius + b.sphere_radius + limit;
+  return reach < 0.0 || (a.sphere_center - b.sphere_center).squaredNorm() > reach * reach;
+}
 
 // A cell body with its margin applied, in its frame's coordinates.
 struct BodyData {

@@ -18,19 +18,19 @@ class TranslatingKinematics final : public CellKinematics {
  public:
   explicit TranslatingKinematics(int num_frames) : num_frames_(num_frames) {}
   int num_joints() const override { return 3 * num_frames_; }
-  void ComputeFramePoses(const Eigen::VectorXd& q, std::vector<geometry::RigidTransform>* X) const override {
+  void ComputeFramePoses(const JointVector& q, std::vector<geometry::RigidTransform>* X) const override {
     X->resize(num_frames_);
     for (int f = 0; f < num_frames_; ++f) (*X)[f] = geometry::RigidTransform(Eigen::Vector3d(q.segment<3>(3 * f)));
   }
   // Exact: every point of a frame moves by that frame's displacement; a payload at a TCP frame
   // moves with it.
-  double PointTravelBound(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+  double PointTravelBound(const JointVector& a, const JointVector& b,
                           const std::vector<double>&) const override {
     double m = 0.0;
     for (int f = 0; f < num_frames_; ++f) m = std::max(m, (b.segment<3>(3 * f) - a.segment<3>(3 * f)).norm());
     return m;
   }
-  double MaxRevoluteChange(const Eigen::VectorXd&, const Eigen::VectorXd&) const override { return 0.0; }
+  double MaxRevoluteChange(const JointVector&, const JointVector&) const override { return 0.0; }
 
  private:
   int num_frames_;

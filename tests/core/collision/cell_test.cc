@@ -1,0 +1,250 @@
+// The default cell (cells/default.json) with the rc6 cage: the adapter's geometry, the travel
+// bound, and exact agreement of both checkers on 10 000 seeded random states.
+
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/collision/cell_geometry.h"
+#include "core/collision/collision_queries.h"
+#include "core/collision/narrowphase.h"
+#include "core/formats/cell_json.h"
+#include "core/geometry/random_generator.h"
+#include "tests/core/collision/hand_cell.h"
+
+namespace rebarcell::collision {
+namespace {
+
+using kinematics::CellQ;
+using kinematics::Frame;
+
+const kinematics::CellModel& DefaultCell() {
+  static const kinematics::CellModel cell =
+      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json");
+  return cell;
+}
+
+// TEMPORARY stand-in until model's reference cages land: an rc6-like slab (38 A phi 10 along
+// x, 74 B phi 8 along y, 112 U-bars), same counts and extents.
+model::Cage StandInRc6() {
+  model::Cage c;
+  c.name = "rc6 stand-in";
+  int id = 1;
+  for (int layer = 0; layer < 2; ++layer) {
+    const double z = layer == 0 ? 0.005 : 0.445;
+    for (int i = 0; i < 19; ++i) {
+      c.bars.push_back(testing::StraightBar(id++, "A-" + std::to_string(i + 19 * layer), 0.010, {0.038, 0.05 + 0.094 * i, z},
+                                            {3.562, 0.05 + 0.094 * i, z}));
+    }
+    for (int i = 0; i < 37; ++i) {
+      c.bars.push_back(testing::StraightBar(id++, "B-" + std::to_string(i + 37 * layer), 0.008, {0.05 + 0.095 * i, 0.038, z + 0.014},
+                                            {0.05 + 0.095 * i, 1.762, z + 0.014}));
+    }
+  }
+  for (int i = 0; i < 112; ++i) {
+    const double y = (i % 2 == 0) ? 0.03 : 1.77;
+    const double x = 0.07 + 0.062 * (i / 2);
+    c.bars.push_back(testing::UBar(id++, "C-" + std::to_string(i), 0.008, x, x + 0.05, y, 0.47, 0.01, 0.02));
+  }
+  return c;
+}
+
+const model::Cage& Rc6() {
+  static const model::Cage cage = StandInRc6();
+  return cage;
+}
+
+// A random state within the joint limits, with the gantry x order kept.
+CellQ RandomState(const kinematics::CellModel& cell, geometry::RandomGenerator& rng) {
+  CellQ q;
+  for (int i = 0; i < kinematics::kCellDof; ++i) {
+    const auto& l = cell.joint_limits()[i];
+    q[i] = rng.Uniform(l.lower, l.upper);
+  }
+  // Gantry x: three values in order, at least the separation apart.
+  const double sep = cell.description().min_gantry_x_separation_m;
+  const auto& lx = cell.joint_limits()[0];
+  const double span = (lx.upper - lx.lower) - 2 * sep;
+  double x[3] = {rng.Uniform(0, span), rng.Uniform(0, span), rng.Uniform(0, span)};
+  std::sort(x, x + 3);
+  for (int r = 0; r < 3; ++r) q[kinematics::CellJointIndex(r, 0)] = lx.lower + x[r] + r * sep;
+  return q;
+}
+
+TEST(CellTest, GeometryOfTheDefaultCell) {
+  const CollisionWorld w = BuildCollisionWorld(DefaultCell(), Rc6());
+  EXPECT_EQ(w.num_frames(), 33);
+  EXPECT_EQ(w.num_bars(), 224);
+  std::set<std::string> names;
+  int jaws = 0;
+  for (int b = 0; b < w.num_bodies(); ++b) {
+    names.insert(w.body_name(b));
+    jaws += w.body_kind(b) == BodyKind::kGripperJaw ? 1 : 0;
+  }
+  EXPECT_EQ(jaws, 4);  // two fingers on each placing robot
+  for (const char* n : {"robot 1 base", "robot 2 link_3", "robot 3 link_5", "robot 2 tying_tool_body",
+                        "robot 1 finger_left", "robot 3 ram", "robot 2 bridge", "table"}) {
+    EXPECT_TRUE(names.count(n)) << n;
+  }
+  // Every bar of rc6 has at least one crossing partner.
+  for (int b = 0; b < w.num_bars(); ++b) EXPECT_FALSE(w.crossing_partners(b).empty()) << w.bar_label(b);
+}
+
+TEST(CellTest, HomeIsValidWithTheWholeCage) {
+  const CollisionWorld w = BuildCollisionWorld(DefaultCell(), Rc6());
+  for (const CheckerKind kind : {CheckerKind::kBroadphase, CheckerKind::kBruteForce}) {
+    QueryContext ctx(w, kind);
+    const CollisionReport r = CheckState(w, ctx, DefaultCell().home(), StateQuery{w.AllBars(), {}, {}},
+                                         ReportMode::kAllCollisions);
+    EXPECT_TRUE(r.valid) << r.Describe();
+  }
+}
+
+// The travel bound holds: sampled along random segments, no body point (capsule ends, box
+// corners, TCP, a payload point) travels farther than PointTravelBound says.
+TEST(CellTest, TravelBoundBoundsEveryBodyPoint) {
+  const kinematics::CellModel& cell = DefaultCell();
+  const auto kin = MakeCellKinematics(cell);
+  const CellCollisionGeometry g = CellCollisionGeometryFrom(cell);
+  geometry::RandomGenerator rng(77);
+  for (int trial = 0; trial < 200; ++trial) {
+    const CellQ a = RandomState(cell, rng);
+    CellQ b = a;
+    for (int i = 0; i < kinematics::kCellDof; ++i) b[i] += rng.Uniform(-0.2, 0.2);
+    const Eigen::Vector3d payload_TcpP(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    const std::vector<double> payload = {payload_TcpP.norm(), 0.0, 0.0};
+    const double bound = kin->PointTravelBound(a, b, payload);
+    std::vector<geometry::RigidTransform> X0, X1;
+    kin->ComputeFramePoses(a, &X0);
+    std::vector<double> travelled(g.bodies.size() * 2 + 1, 0.0);
+    auto points = [&](const std::vector<geometry::RigidTransform>& X) {
+      std::vector<Eigen::Vector3d> p;
+      for (const BodySpec& body : g.bodies) {
+        if (body.frame == kCellFrame) continue;
+        if (const auto* c = std::get_if<CapsuleShape>(&body.shape)) {
+          p.push_back(X[body.frame] * c->p0);
+          p.push_back(X[body.frame] * c->p1);
+        } else {
+          const auto& bx = std::get<BoxShape>(body.shape);
+          p.push_back(X[body.frame] * (bx.X_FrameBox * Eigen::Vector3d(bx.size_m / 2)));
+          p.push_back(X[body.frame] * (bx.X_FrameBox * Eigen::Vector3d(-bx.size_m / 2)));
+        }
+      }
+      p.push_back(X[CellFrameIndex(0, Frame::kTcp)] * payload_TcpP);
+      return p;
+    };
+    std::vector<Eigen::Vector3d> prev = points(X0);
+    std::vector<double> length(prev.size(), 0.0);
+    const int n = 400;
+    for (int i = 1; i <= n; ++i) {
+      const CellQ q = a + (b - a) * (static_cast<double>(i) / n);
+      kin->ComputeFramePoses(q, &X1);
+      const std::vector<Eigen::Vector3d> cur = points(X1);
+      for (std::size_t k = 0; k < cur.size(); ++k) length[k] += (cur[k] - prev[k]).norm();
+      prev = cur;
+    }
+    for (std::size_t k = 0; k < length.size(); ++k) {
+      ASSERT_LE(length[k], bound + 1e-12) << "trial " << trial << " point " << k;
+    }
+  }
+}
+
+// Run on two threads, each with its own contexts over the one shared world (the world is
+// immutable and shareable); state i is drawn from rng.Fork(i), so the states do not depend on
+// the split.
+TEST(CellTest, CheckersAgreeExactlyOn10000RandomStatesWithRc6) {
+  const kinematics::CellModel& cell = DefaultCell();
+  const CollisionWorld w = BuildCollisionWorld(cell, Rc6());
+  const geometry::RandomGenerator root(20261213);
+  struct Tally {
+    int invalid = 0;
+    int with_held = 0;
+    int held_invalid = 0;
+    std::string failure;
+  };
+  auto run = [&](int first, int step, Tally* t) {
+    QueryContext fast(w, CheckerKind::kBroadphase);
+    QueryContext brute(w, CheckerKind::kBruteForce);
+    for (int i = first; i < 10000 && t->failure.empty(); i += step) {
+      geometry::RandomGenerator rng = root.Fork(static_cast<std::uint64_t>(i));
+      const CellQ q = RandomState(cell, rng);
+      StateQuery query{w.AllBars(), {}, {}};
+      // A third of the states with bars removed (de-construction), a third with a held bar.
+      if (i % 3 == 1) {
+        for (int b = 0; b < w.num_bars(); ++b) {
+          if (rng.Uniform01() < 0.3) query.present.set(b, false);
+        }
+      }
+      if (i % 3 == 2) {
+        const int b = static_cast<int>(rng.UniformInt(0, w.num_bars() - 1));
+        if (rng.Uniform01() < 0.5) {
+          query.held = HeldBar::InCell(w.bar_id(b), w.X_CellRebar(b), {0, 2});  // in its place
+        } else {
+          // Carried at robot 1's TCP, its frame origin 5 cm from the TCP.
+          query.held = HeldBar::AtTcp(w.bar_id(b), 0, geometry::RigidTransform(Eigen::Vector3d(0.05, 0, 0)), {0});
+        }
+        ++t->with_held;
+      }
+      if (i % 5 == 0) query.tie = ActiveTie{w.bar_id(0), w.bar_id(1), 1};
+      const CollisionReport a = CheckState(w, fast, q, query, ReportMode::kAllCollisions);
+      const CollisionReport b = CheckState(w, brute, q, query, ReportMode::kAllCollisions);
+      bool same = a.valid == b.valid && a.collisions.size() == b.collisions.size() &&
+                  IsStateValid(w, fast, q, query) == a.valid;
+      for (std::size_t k = 0; same && k < a.collisions.size(); ++k) {
+        same = a.collisions[k].description == b.collisions[k].description &&
+               a.collisions[k].distance_m == b.collisions[k].distance_m;
+      }
+      if (!same) {
+        t->failure = "seed 20261213 fork " + std::to_string(i) + ":\n  broadphase " + a.Describe() +
+                     "\n  brute force " + b.Describe();
+      }
+      t->invalid += a.valid ? 0 : 1;
+      t->held_invalid += (query.held && !a.valid) ? 1 : 0;
+    }
+  };
+  Tally t0, t1;
+  std::thread th(run, 1, 2, &t1);
+  run(0, 2, &t0);
+  th.join();
+  ASSERT_EQ(t0.failure, "");
+  ASSERT_EQ(t1.failure, "");
+  const int invalid = t0.invalid + t1.invalid;
+  std::printf("rc6 random states: %d of 10000 invalid (%d of %d with a held bar)\n", invalid,
+              t0.held_invalid + t1.held_invalid, t0.with_held + t1.with_held);
+  EXPECT_GT(invalid, 1000);
+  EXPECT_LT(invalid, 9900);
+}
+
+TEST(CellTest, NeighbourDistancesMatchTheSegmentDistanceOfTheCentrelines) {
+  const CollisionWorld w = BuildCollisionWorld(DefaultCell(), Rc6());
+  QueryContext fast(w, CheckerKind::kBroadphase);
+  QueryContext brute(w, CheckerKind::kBruteForce);
+  geometry::RandomGenerator rng(3);
+  int compared = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int b = static_cast<int>(rng.UniformInt(0, w.num_bars() - 1));
+    geometry::RigidTransform X = w.X_CellRebar(b);
+    X.set_translation(X.translation() + Eigen::Vector3d(rng.Uniform(-0.01, 0.01), rng.Uniform(-0.01, 0.01),
+                                                        rng.Uniform(-0.01, 0.01)));
+    const auto da = BarNeighbourDistances(w, fast, w.bar_id(b), X, w.AllBars(), 0.05);
+    const auto db = BarNeighbourDistances(w, brute, w.bar_id(b), X, w.AllBars(), 0.05);
+    ASSERT_EQ(da.size(), db.size());
+    for (std::size_t k = 0; k < da.size(); ++k) {
+      ASSERT_EQ(da[k].neighbour, db[k].neighbour);
+      ASSERT_EQ(da[k].distance_m, db[k].distance_m);
+      ASSERT_NEAR(da[k].direction_Cell.norm(), 1.0, 1e-12);
+      // The witness points are on the two nominal surfaces, distance_m apart along the direction.
+      ASSERT_NEAR((da[k].p_bar_Cell - da[k].p_neighbour_Cell).dot(da[k].direction_Cell), da[k].distance_m, 1e-9);
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 200);
+}
+
+}  // namespace
+}  // namespace rebarcell::collision
