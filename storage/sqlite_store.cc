@@ -1665,6 +1665,13 @@ class SqliteStore final : public Store {
     });
   }
 
+  Result<int> PurgeIdempotencyKeys(Timestamp before) override {
+    return Write([&](WriteCtx& w) {
+      w.c.Prepare("DELETE FROM idempotency_keys WHERE created_at_ms < ?").Bind(1, Ms(before)).Run();
+      return w.c.Changes();
+    });
+  }
+
   // ---- maintenance ----
   Result<void> QuickCheck() override {
     return Read([&](Connection& c) { RunQuickCheck(c); });

@@ -179,6 +179,10 @@ class Store {
   virtual Result<StoredResponse> SaveIdempotency(const std::string& route, const std::string& key,
                                                  const StoredResponse& response) = 0;
 
+  // Deletes the stored responses created before `before` (keys older than a client may retry
+  // with, e.g. 24 h); returns how many were deleted. Keeps the table from growing without bound.
+  virtual Result<int> PurgeIdempotencyKeys(Timestamp before) = 0;
+
   // ---- maintenance ---------------------------------------------------------------------------
   // PRAGMA quick_check; kCorrupt with SQLite's findings when it is not "ok".
   virtual Result<void> QuickCheck() = 0;

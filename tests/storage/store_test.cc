@@ -396,6 +396,11 @@ TEST_F(StoreTest, IdempotencyKeysReplayAndDetectReuse) {
   other.request_hash = "h2";
   EXPECT_EQ(store_->SaveIdempotency("POST /x", "k", other).error().code, ErrorCode::kConflict);
   EXPECT_TRUE(store_->SaveIdempotency("POST /y", "k", other).ok());  // unique per route
+  clock_.Advance(std::chrono::hours(25));
+  ASSERT_TRUE(store_->SaveIdempotency("POST /z", "k", r).ok());
+  EXPECT_EQ(store_->PurgeIdempotencyKeys(clock_.Now() - std::chrono::hours(24)).value(), 2);
+  EXPECT_FALSE(store_->LookupIdempotency("POST /x", "k")->has_value());
+  EXPECT_TRUE(store_->LookupIdempotency("POST /z", "k")->has_value());
 }
 
 TEST_F(StoreTest, CellsAreEnsuredOnce) {
