@@ -515,7 +515,11 @@ class Importer {
       return std::nullopt;
     }
     if (!Attrs(e, a, 1)) return std::nullopt;
-    if (!a[0].Items(c, &err) || c.empty() || c.size() > 3) {
+    if (!a[0].Items(c, &err)) {
+      Error(e, "Coordinates: malformed list: " + err);
+      return std::nullopt;
+    }
+    if (c.empty() || c.size() > 3) {
       Error(e, "Coordinates: expected a list of 1 to 3 numbers");
       return std::nullopt;
     }
