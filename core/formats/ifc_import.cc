@@ -113,11 +113,12 @@ class Importer {
  private:
   // ---- problems ---------------------------------------------------------------------------
   void Add(Severity sev, const std::string& where, const std::string& message) {
-    if (!seen_.insert(where + "\n" + message).second) return;
+    // Past the cap nothing is stored (not even for de-duplication), so memory stays bounded.
     if (recorded_ >= options_.max_problems) {
       ++suppressed_;
       return;
     }
+    if (!seen_.insert(where + "\n" + message).second) return;
     ++recorded_;
     result_.problems.push_back({sev, where, message});
   }
@@ -134,7 +135,7 @@ class Importer {
   void Finish() {
     if (suppressed_ > 0) {
       result_.problems.push_back({Severity::kWarning, "",
-                                  std::to_string(suppressed_) + " more problems not listed"});
+                                  std::to_string(suppressed_) + " more problems not listed (limit " + std::to_string(options_.max_problems) + ")"});
     }
   }
 
