@@ -3,6 +3,9 @@
 #include <sqlite3.h>
 
 namespace rebarcell::storage::internal {
+namespace {
+constexpr std::size_t kMaxCachedStatements = 128;
+}  // namespace
 
 ErrorCode MapSqliteCode(int rc) {
   switch (rc & 0xff) {
@@ -122,6 +125,9 @@ Connection::Connection(const std::string& path, bool read_only, bool create, int
         throw StoreError(ErrorCode::kIoError,
                          "database '" + path + "': cannot switch to WAL mode (got '" + mode + "')");
       }
+      // After a large transaction (a 64 MiB upload) the WAL file is truncated back to this size
+      // at the next checkpoint instead of staying large.
+      Exec("PRAGMA journal_size_limit = 16777216");
     }
   } catch (...) {
     for (auto& [sql, c] : cache_) sqlite3_finalize(c->stmt);
@@ -158,7 +164,11 @@ Statement Connection::Prepare(const std::string& sql) {
   const int rc = sqlite3_prepare_v3(db_, sql.c_str(), static_cast<int>(sql.size()),
                                     SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
   if (rc != SQLITE_OK) Throw(rc, "prepare: " + sql);
-  if (it != cache_.end()) return Statement(*this, stmt, nullptr);  // cached one is busy
+  // The cached one is busy, or the cache is full (SQL built from a caller's list, e.g. topic
+  // filters, must not grow it without bound): an owned statement, finalized after use.
+  if (it != cache_.end() || cache_.size() >= kMaxCachedStatements) {
+    return Statement(*this, stmt, nullptr);
+  }
   auto cached = std::make_unique<Cached>();
   cached->stmt = stmt;
   cached->in_use = true;
