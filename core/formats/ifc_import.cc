@@ -94,6 +94,8 @@ class Importer {
     cage.name = std::string(source_);
     cage.source = "ifc:" + std::string(source_);
     const auto bars = f_.OfType("IFCREINFORCINGBAR");
+    // Upper estimate of the bars: one per mapped item or swept disk.
+    cage.bars.reserve(f_.OfType("IFCMAPPEDITEM").size() + f_.OfType("IFCSWEPTDISKSOLID").size());
     report_.bar_occurrences_found = static_cast<int>(bars.size());
     if (bars.empty()) Warn("no_bars", "", "the file contains no IfcReinforcingBar");
     if (units_ok_) {
@@ -1401,8 +1403,14 @@ class Importer {
            "mapped item scales non-uniformly: arcs sampled with chord error 0.5 mm, disk radius "
            "from the mean scale");
     }
+    // Representation maps are shared by many mapped items: decode each directrix once.
     CurvePath path;
-    if (!Curve(*dir, 0, path)) return std::nullopt;
+    if (const auto it = curve_cache_.find(dir->id); it != curve_cache_.end()) {
+      path = it->second;
+    } else {
+      if (!Curve(*dir, 0, path)) return std::nullopt;
+      curve_cache_.emplace(dir->id, path);
+    }
     if (path.empty()) {
       Error(*dir, "directrix has no segments");
       return std::nullopt;
@@ -1615,6 +1623,7 @@ class Importer {
   std::map<std::string, int> warning_counts_;
   std::map<std::string, int> param_counts_;
   std::unordered_map<std::uint64_t, Affine> placement_cache_;
+  std::unordered_map<std::uint64_t, CurvePath> curve_cache_;
   std::unordered_set<std::uint64_t> placing_, curving_, mapping_;
   std::unordered_map<std::uint64_t, std::uint64_t> type_of_, material_of_, assembly_of_, group_of_;
   std::unordered_map<std::uint64_t, std::vector<std::uint64_t>> psets_of_;

@@ -369,6 +369,8 @@ class StepParser {
   StepFile Run() {
     f_.byte_size_ = s_.size();
     f_.type_names_.push_back("(complex)");
+    // IFC instances average well over 40 bytes: reserve once instead of growing.
+    f_.entities_.reserve(s_.size() / 40 + 16);
     ParseAll();
     FinishIndex();
     if (suppressed_ > 0) {
