@@ -23,10 +23,12 @@ BentPolyline Cleaned(const BentPolyline& in) {
   return out;
 }
 
+// 0 when a leg has no length (no direction to turn from).
 double TurnAngleOf(const std::vector<Eigen::Vector3d>& v, std::size_t i) {
-  const Eigen::Vector3d a = (v[i] - v[i - 1]).normalized();
-  const Eigen::Vector3d b = (v[i + 1] - v[i]).normalized();
-  return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+  const Eigen::Vector3d da = v[i] - v[i - 1];
+  const Eigen::Vector3d db = v[i + 1] - v[i];
+  if (da.norm() < 1e-12 || db.norm() < 1e-12) return 0.0;
+  return std::acos(std::clamp(da.normalized().dot(db.normalized()), -1.0, 1.0));
 }
 
 // Effective radius per inner vertex after fitting tangent lengths onto the legs. A leg between

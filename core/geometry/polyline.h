@@ -45,7 +45,8 @@ double DevelopedLength(const BentPolyline& line);
 // True when every bend's tangent length fits on its adjacent legs without reduction.
 bool BendRadiusFits(const BentPolyline& line);
 
-// Turning angle (radians, in [0, pi]) at inner vertex i of `line`.
+// Turning angle (radians, in [0, pi]) at inner vertex i of `line`; 0 at the ends and where a
+// leg next to the vertex has no length.
 double TurnAngle(const BentPolyline& line, std::size_t i);
 
 }  // namespace rebarcell::geometry

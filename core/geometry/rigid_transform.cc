@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace rebarcell::geometry {
 
@@ -40,18 +41,15 @@ Eigen::Vector4d RigidTransform::quaternion_wxyz() const {
 }
 
 Eigen::Vector3d RigidTransform::fixed_axis_angles() const {
-  // R = Rx(a) Ry(b) Rz(g): R(0,2) = sin b, R(1,2) = -sin a cos b, R(2,2) = cos a cos b,
-  // R(0,1) = -cos b sin g, R(0,0) = cos b cos g.
-  const double sb = std::clamp(R_(0, 2), -1.0, 1.0);
-  const double b = std::asin(sb);
-  double a, g;
-  if (std::abs(sb) < 1.0 - 1e-12) {
-    a = std::atan2(-R_(1, 2), R_(2, 2));
-    g = std::atan2(-R_(0, 1), R_(0, 0));
-  } else {  // gimbal lock: only a +- g is defined; put it all in a.
-    g = 0.0;
-    a = std::atan2(R_(2, 1), R_(1, 1));
-  }
+  // R = Rx(a) Ry(b) Rz(g): R(0,2) = sin b, R(0,0) = cos b cos g, R(0,1) = -cos b sin g.
+  // beta from atan2 (asin loses half the digits near +-pi/2); gamma from the first row; alpha
+  // from what is left, Rx(a) = R (Ry(b) Rz(g))^T, which stays accurate near gimbal lock, where
+  // only a + g (or a - g) is defined and gamma is set to 0.
+  const double cb = std::hypot(R_(0, 0), R_(0, 1));
+  const double b = std::atan2(R_(0, 2), cb);
+  const double g = cb > 1e-12 ? std::atan2(-R_(0, 1), R_(0, 0)) : 0.0;
+  const Eigen::Matrix3d Rx = R_ * (RotY(b) * RotZ(g)).transpose();
+  const double a = std::atan2(Rx(2, 1), Rx(1, 1));
   return {a, b, g};
 }
 

@@ -2,6 +2,15 @@
 // The six reference cages rc1 ... rc6 of ARCHITECTURE.md §6 (full detail in
 // shared/notes/rebar-domain.md §6), generated parametrically and deterministically, each with
 // its supplementary data (installation order, grips, ties, tie instructions). Cell scale 1:2.
+//
+// Cage frame of every generated cage: x along the length, y across, z up, origin at the lower
+// corner of the envelope of the concrete outline. X_CellCage is left unset (the cell places it).
+// Bars that cross sit with a clear gap (`crossing_gap_m`, default 5 mm); bars that sit inside a
+// bend (corner bars of links, verticals inside hoops) get the sampling chord error (0.5 mm) on top,
+// so that the sampled centrelines keep the clear gap too. Counts per group use the notes' rule
+// n = 1 + ceil(length of the crossing bars / max spacing), spread evenly over the free span.
+// All generators are pure functions (thread-safe) and throw std::invalid_argument naming the
+// parameter when a parameter makes the cage impossible (e.g. a spacing <= 0).
 
 #include <optional>
 #include <string>
@@ -19,5 +28,85 @@ std::vector<std::string> ReferenceCageNames();
 // "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops).
 // Throws std::invalid_argument naming the bad name or variant.
 Cage GenerateReferenceCage(std::string_view name, std::string_view variant = "");
+
+// rc1 beam_rect: 4 φ12 bottom, 3 φ10 top, 2 φ8 skin bars, 21 closed φ6 stirrups with 135° hooks.
+struct Rc1Params {
+  double length_m = 3.0, width_m = 0.25, height_m = 0.45, cover_m = 0.025;
+  double bottom_diameter_m = 0.012, top_diameter_m = 0.010, skin_diameter_m = 0.008;
+  double stirrup_diameter_m = 0.006;
+  int bottom_count = 4, top_count = 3;
+  double stirrup_spacing_max_m = 0.145;
+  double stirrup_end_distance_m = 0.050;  // first and last stirrup from the ends
+  double hook_tail_diameters = 10.0;      // straight end after each 135° hook, in bar diameters
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateRc1(const Rc1Params& p = {});
+
+// rc2 column_sq8 (built lying, axis along x): 8 φ10 verticals, 25 levels of a square and a
+// diamond φ6 link.
+struct Rc2Params {
+  double length_m = 2.5, width_m = 0.25, cover_m = 0.025;
+  double vertical_diameter_m = 0.010, link_diameter_m = 0.006;
+  double level_spacing_max_m = 0.100;
+  double level_end_distance_m = 0.050;
+  double hook_tail_diameters = 10.0;
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateRc2(const Rc2Params& p = {});
+
+// rc3 pile (lying, axis along x): 10 φ12 verticals on a circle, 31 φ6 hoops (or one helix),
+// 3 φ10 stiffening rings.
+struct Rc3Params {
+  bool helix = false;
+  double length_m = 3.0, pile_diameter_m = 0.45, end_cover_m = 0.025;
+  double vertical_circle_diameter_m = 0.346;
+  int vertical_count = 10;
+  double vertical_diameter_m = 0.012, hoop_diameter_m = 0.006, ring_diameter_m = 0.010;
+  double hoop_spacing_max_m = 0.100;  // hoop spacing, or helix pitch
+  double hoop_end_distance_m = 0.040;
+  std::vector<double> ring_positions_m = {0.3, 1.5, 2.7};
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateRc3(const Rc3Params& p = {});
+
+// rc4 footing_pad: bottom mat φ10 @ <= 100, top mat φ8 @ <= 150, φ8 edge U-bars on 4 faces
+// (one per top-mat bar), 3 x 3 chairs.
+struct Rc4Params {
+  double length_m = 1.5, width_m = 1.5, depth_m = 0.5, cover_m = 0.025;
+  double bottom_diameter_m = 0.010, top_diameter_m = 0.008, u_diameter_m = 0.008;
+  double bottom_spacing_max_m = 0.100, top_spacing_max_m = 0.150;
+  double u_leg_m = 0.300;  // from the face to the end of a leg
+  int chairs_x = 3, chairs_y = 3;
+  double chair_size_m = 0.04;
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateRc4(const Rc4Params& p = {});
+
+// rc5 wall_2face lying flat: per face 14 φ8 verticals (inner, along y) and 11 φ8 horizontals
+// (outer, along x), 22 φ6 end U-bars, 20 φ6 S-links, 6 spacers between the faces.
+struct Rc5Params {
+  double length_m = 2.0, height_m = 1.5, thickness_m = 0.2, cover_m = 0.025;
+  double bar_diameter_m = 0.008, u_diameter_m = 0.006, s_diameter_m = 0.006;
+  double spacing_max_m = 0.150;
+  double u_leg_m = 0.300;
+  int chairs_x = 3, chairs_y = 2;
+  double chair_size_m = 0.04;
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateRc5(const Rc5Params& p = {});
+
+// rc6 bridge_base_slab_1to2: 38 A (φ10, long direction, both mats), 74 B (φ8, short direction),
+// 112 C U-bars (φ8) closing every A pair on the short faces and every B pair on the long faces,
+// 7 x 3 chairs under the top mat.
+struct Rc6Params {
+  double length_m = 3.6, width_m = 1.8, depth_m = 0.5, cover_m = 0.030;
+  double a_diameter_m = 0.010, b_diameter_m = 0.008, c_diameter_m = 0.008;
+  double a_spacing_max_m = 0.100, b_spacing_max_m = 0.100;
+  double c_leg_m = 0.350;  // from the face to the end of a leg
+  int chairs_x = 7, chairs_y = 3;
+  double chair_size_m = 0.04;
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateRc6(const Rc6Params& p = {});
 
 }  // namespace rebarcell::model

@@ -1,0 +1,1006 @@
+#include "core/model/reference_cages.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "core/geometry/segment_distance.h"
+#include "core/model/crossings.h"
+
+namespace rebarcell::model {
+namespace {
+
+using Eigen::Vector3d;
+using geometry::BentPolyline;
+using geometry::RigidTransform;
+
+constexpr double kPi = std::numbers::pi;
+// Extra clearance for bars that sit on the inside of a bend: the sampled arc (chords) comes
+// closer by up to the chord error.
+constexpr double kChordMargin = geometry::kDefaultChordErrorM;
+// A tie closer than this to a grip point needs that gripper out of the way (tool radius 45 mm
+// plus gripper jaw), so the tie is made last, after that robot released the bar.
+constexpr double kReleaseDistanceM = 0.10;
+const Vector3d kX = Vector3d::UnitX();
+const Vector3d kY = Vector3d::UnitY();
+const Vector3d kZ = Vector3d::UnitZ();
+
+// What a bar is in its cage, for the tie pattern and the installation order.
+enum class Role {
+  kMatX,        // mat bar along x (index across y)
+  kMatY,        // mat bar along y (index across x)
+  kUBar,        // edge U-bar
+  kSLink,       // through-thickness link
+  kLongCorner,  // longitudinal corner bar of a beam or column
+  kLongOther,   // other longitudinal bar
+  kLink,        // closed link / stirrup (index = level)
+  kDiamond,     // diamond link (index = level)
+  kVertical,    // pile vertical (index around the circle)
+  kHoop,        // pile hoop (index along the pile)
+  kRing,        // stiffening ring
+  kHelix,
+};
+
+// A grip wish: a point near the bar (or a fraction of its developed length) and the preferred
+// tool axis (into the bar). `radial`: the tool axis points at the x-parallel axis through p.
+struct GripSpec {
+  double fraction = -1.0;
+  Vector3d p_Cage = Vector3d::Zero();
+  Vector3d z_hint = -Vector3d::UnitZ();
+  bool radial = false;
+};
+
+struct BarInfo {
+  Role role = Role::kMatX;
+  int layer = 0;
+  int index = 0;
+  int count = 0;
+  int stage = 0;
+  std::vector<GripSpec> grips;  // robot 0, then robot 2
+};
+
+void Require(bool ok, const char* what, double value) {
+  if (!ok) {
+    throw std::invalid_argument(std::string(what) + " is out of range: " + std::to_string(value));
+  }
+}
+
+// Number of bars for a max spacing over a nominal span (rebar-domain.md §6.1).
+int CountFor(double nominal_span_m, double spacing_max_m) {
+  return 1 + static_cast<int>(std::ceil(nominal_span_m / spacing_max_m - 1e-9));
+}
+
+std::vector<double> Spread(double lo, double hi, int n) {
+  std::vector<double> v;
+  if (n == 1) return {0.5 * (lo + hi)};
+  for (int i = 0; i < n; ++i) v.push_back(lo + (hi - lo) * i / (n - 1));
+  return v;
+}
+
+// Distance from both legs of a 90° corner (centreline corner of radius r) at which a bar sits
+// when it must keep `sum` (sum of radii + gap) from the whole corner, straight legs and arc.
+double CornerInset(double r, double sum) {
+  if (sum >= r) return sum;
+  return std::max(sum, r - (r - sum) / std::sqrt(2.0));
+}
+
+// Frame of a bar: origin at its first vertex, x along its first leg, z as close to cage z as
+// possible (cage y for legs along z).
+RigidTransform BarFrame(const std::vector<Vector3d>& v) {
+  Vector3d x = Vector3d::UnitX();
+  for (std::size_t i = 1; i < v.size(); ++i) {
+    if ((v[i] - v[0]).norm() > 1e-9) {
+      x = (v[i] - v[0]).normalized();
+      break;
+    }
+  }
+  Vector3d up = std::abs(x.dot(kZ)) > 0.9 ? kY : kZ;
+  Vector3d z = (up - up.dot(x) * x).normalized();
+  Vector3d y = z.cross(x);
+  Eigen::Matrix3d R;
+  R.col(0) = x;
+  R.col(1) = y;
+  R.col(2) = z;
+  return RigidTransform(R, v[0]);
+}
+
+class Builder {
+ public:
+  Builder(std::string name, double gap) : gap_(gap) {
+    cage_.name = std::move(name);
+    cage_.source = "generator " + cage_.name;
+  }
+
+  // Adds a bar given in the Cage frame with the same bend radius at every inner vertex.
+  int Add(const std::string& group, ShapeKind shape, double d, const std::vector<Vector3d>& v_Cage,
+          double bend_radius_m, BarInfo info) {
+    Rebar bar;
+    bar.id = RebarId(static_cast<std::int64_t>(cage_.bars.size()));
+    bar.mark = group + "-" + std::to_string(++counts_[group]);
+    bar.group = group;
+    bar.shape = shape;
+    bar.diameter_m = d;
+    bar.grade = "B500B";
+    bar.X_CageRebar = BarFrame(v_Cage);
+    const RigidTransform X_RebarCage = bar.X_CageRebar.inverse();
+    for (std::size_t i = 0; i < v_Cage.size(); ++i) {
+      bar.centerline_Rebar.vertices.push_back(X_RebarCage * v_Cage[i]);
+      const bool inner = i > 0 && i + 1 < v_Cage.size();
+      bar.centerline_Rebar.bend_radius_m.push_back(inner ? bend_radius_m : 0.0);
+    }
+    cage_.bars.push_back(std::move(bar));
+    info_.push_back(std::move(info));
+    return static_cast<int>(cage_.bars.size()) - 1;
+  }
+
+  // Straight bar from a to b, gripped at 0.22 L and 0.78 L from above.
+  int AddStraight(const std::string& group, double d, const Vector3d& a, const Vector3d& b,
+                  BarInfo info) {
+    info.grips = {GripSpec{0.22, {}, -kZ, false}, GripSpec{0.78, {}, -kZ, false}};
+    return Add(group, ShapeKind::kStraight, d, {a, b}, 0.0, std::move(info));
+  }
+
+  void AddSupport(const Vector3d& centre, const Vector3d& size) {
+    Support s;
+    s.name = "chair-" + std::to_string(cage_.supports.size() + 1);
+    s.X_CageSupport = RigidTransform(centre);
+    s.size_m = size;
+    cage_.supports.push_back(std::move(s));
+  }
+
+  Cage& cage() { return cage_; }
+  const std::vector<BarInfo>& info() const { return info_; }
+  double gap() const { return gap_; }
+
+ private:
+  Cage cage_;
+  std::vector<BarInfo> info_;
+  std::map<std::string, int> counts_;
+  double gap_;
+};
+
+// Closed rectangular link with 135° hooks, the rectangle [u0,u1] x [v0,v1] (centreline) in the
+// plane o + u eu + v ev. Both hooks wrap corner (u0, v1) (corner (u1, v1) when `mirror`); their
+// tails run into the core parallel to the corner's diagonal, one bend radius either side of it.
+// The hook ends are offset by -delta / +delta along en so that they do not overlap each other.
+std::vector<Vector3d> ClosedLink(const Vector3d& o, const Vector3d& eu, const Vector3d& ev,
+                                 const Vector3d& en, double u0, double u1, double v0, double v1,
+                                 double r, double tail_m, double delta, bool mirror) {
+  const double s2 = std::sqrt(2.0);
+  const double reach = r * std::tan(67.5 * kPi / 180.0) + tail_m;
+  const Eigen::Vector2d e(1.0 / s2, -1.0 / s2);
+  const Eigen::Vector2d h1(u0, v1 + r * s2);
+  const Eigen::Vector2d h2(u0 - r * s2, v1);
+  const Eigen::Vector2d t1 = h1 + reach * e;
+  const Eigen::Vector2d t2 = h2 + reach * e;
+  const std::vector<std::pair<Eigen::Vector2d, double>> local = {
+      {t1, -delta}, {h1, -delta}, {{u0, v0}, 0.0}, {{u1, v0}, 0.0},
+      {{u1, v1}, 0.0}, {h2, delta}, {t2, delta}};
+  std::vector<Vector3d> out;
+  for (const auto& [q, w] : local) {
+    const double u = mirror ? u0 + u1 - q.x() : q.x();
+    out.push_back(o + u * eu + q.y() * ev + w * en);
+  }
+  return out;
+}
+
+// Point nearest to `x` on a sampled curve: arc length, point, unit tangent.
+struct CurvePoint {
+  double s = 0.0;
+  Vector3d p = Vector3d::Zero();
+  Vector3d tangent = Vector3d::UnitX();
+};
+CurvePoint NearestOnCurve(const geometry::SampledCurve& c, const Vector3d& x) {
+  CurvePoint best;
+  double best_d = 1e300;
+  for (std::size_t i = 0; i + 1 < c.points.size(); ++i) {
+    const double t = geometry::ClosestParameterOnSegment(c.points[i], c.points[i + 1], x);
+    const Vector3d q = c.points[i] + t * (c.points[i + 1] - c.points[i]);
+    const double d = (q - x).norm();
+    if (d < best_d - 1e-12) {
+      best_d = d;
+      best.s = c.s[i] + t * (c.s[i + 1] - c.s[i]);
+      best.p = q;
+      best.tangent = (c.points[i + 1] - c.points[i]).normalized();
+    }
+  }
+  return best;
+}
+
+CurvePoint AtFraction(const geometry::SampledCurve& c, double f) {
+  CurvePoint cp;
+  cp.s = f * c.length();
+  cp.p = c.PointAt(cp.s);
+  cp.tangent = c.TangentAt(cp.s);
+  return cp;
+}
+
+// Frame with z as close to `z_hint` as possible while perpendicular to `x`.
+RigidTransform FrameAt(const Vector3d& p, const Vector3d& x_dir, const Vector3d& z_hint) {
+  const Vector3d x = x_dir.normalized();
+  Vector3d z = z_hint - z_hint.dot(x) * x;
+  if (z.norm() < 1e-6) {
+    const Vector3d alt = std::abs(x.dot(kZ)) < 0.9 ? -kZ : kY;
+    z = alt - alt.dot(x) * x;
+  }
+  z.normalize();
+  Eigen::Matrix3d R;
+  R.col(0) = x;
+  R.col(1) = z.cross(x);
+  R.col(2) = z;
+  return RigidTransform(R, p);
+}
+
+// Ties selected among the crossings: one flag per crossing.
+using TieSelector = std::function<std::vector<bool>(const Cage&, const std::vector<BarInfo>&,
+                                                    const std::vector<Crossing>&)>;
+
+// Mat rule (rebar-domain.md §3.1): every perimeter crossing of a mat plus a checkerboard of the
+// interior ones. True when the crossing of bars a, b is a mat crossing to tie.
+bool MatTie(const BarInfo& a, const BarInfo& b) {
+  const bool ax = a.role == Role::kMatX, ay = a.role == Role::kMatY;
+  const bool bx = b.role == Role::kMatX, by = b.role == Role::kMatY;
+  if (!((ax && by) || (ay && bx)) || a.layer != b.layer) return false;
+  const BarInfo& x = ax ? a : b;  // along x, indexed across y
+  const BarInfo& y = ax ? b : a;
+  const bool perimeter =
+      x.index == 0 || x.index == x.count - 1 || y.index == 0 || y.index == y.count - 1;
+  return perimeter || (x.index + y.index) % 2 == 0;
+}
+
+bool IsMat(const BarInfo& b) { return b.role == Role::kMatX || b.role == Role::kMatY; }
+
+bool Perpendicular(const Crossing& c) { return std::abs(c.dir_a_Cage.dot(c.dir_b_Cage)) < 0.5; }
+
+// For every bar of role `role`: its perpendicular crossings with bars accepted by `other`, split
+// into the two halves of the bar (legs), sorted by arc length on the bar. Calls `pick` with the
+// crossing indices of each leg (leg 0 = first half of the centreline).
+void PerLeg(const Cage& cage, const std::vector<BarInfo>& info, const std::vector<Crossing>& cr,
+            Role role, const std::function<bool(const BarInfo&)>& other,
+            const std::function<void(int leg, const std::vector<std::size_t>&)>& pick) {
+  std::map<std::int64_t, std::vector<std::pair<double, std::size_t>>> per_bar;
+  for (std::size_t k = 0; k < cr.size(); ++k) {
+    const auto a = static_cast<std::size_t>(cr[k].bar_a.value());
+    const auto b = static_cast<std::size_t>(cr[k].bar_b.value());
+    if (!Perpendicular(cr[k])) continue;
+    if (info[a].role == role && other(info[b])) per_bar[cr[k].bar_a.value()].push_back({cr[k].s_a_m, k});
+    if (info[b].role == role && other(info[a])) per_bar[cr[k].bar_b.value()].push_back({cr[k].s_b_m, k});
+  }
+  for (auto& [id, list] : per_bar) {
+    std::sort(list.begin(), list.end());
+    const double half = 0.5 * cage.bars[static_cast<std::size_t>(id)].length_m();
+    std::vector<std::size_t> legs[2];
+    for (const auto& [s, k] : list) legs[s < half ? 0 : 1].push_back(k);
+    pick(0, legs[0]);
+    pick(1, legs[1]);
+  }
+}
+
+// Fills the supplementary data from the bars, their roles and the tie selection.
+Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centre_Cage) {
+  Cage& cage = builder.cage();
+  const std::vector<BarInfo>& info = builder.info();
+  const std::size_t n = cage.bars.size();
+  CrossingOptions options;
+  options.gap_tolerance_m = builder.gap() + 0.001;
+  const std::vector<Crossing> crossings = FindCrossings(cage, options);
+  const std::vector<bool> tied = select(cage, info, crossings);
+
+  SupplementaryData sup;
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return info[a].stage < info[b].stage; });
+  std::vector<std::size_t> pos(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    pos[order[k]] = k;
+    sup.installation_order.push_back(cage.bars[order[k]].id);
+  }
+
+  // Grips.
+  std::vector<geometry::SampledCurve> curves;
+  curves.reserve(n);
+  for (const auto& bar : cage.bars) curves.push_back(bar.SampledCenterline_Cage());
+  std::vector<std::vector<Vector3d>> grip_points(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& specs = info[i].grips;
+    for (std::size_t k = 0; k < specs.size(); ++k) {
+      const GripSpec& g = specs[k];
+      const CurvePoint cp =
+          g.fraction >= 0.0 ? AtFraction(curves[i], g.fraction) : NearestOnCurve(curves[i], g.p_Cage);
+      Vector3d z_hint = g.z_hint;
+      if (g.radial) {
+        Vector3d radial = cp.p - g.p_Cage;
+        radial.x() = 0.0;
+        z_hint = -radial.normalized();
+      }
+      const RigidTransform X_CageGrip = FrameAt(cp.p, cp.tangent, z_hint);
+      GripPoint gp;
+      gp.bar = cage.bars[i].id;
+      gp.robot = k == 0 ? 0 : 2;
+      gp.X_RebarGrip = cage.bars[i].X_CageRebar.inverse() * X_CageGrip;
+      sup.grips.push_back(gp);
+      grip_points[i].push_back(cp.p);
+    }
+  }
+
+  // Ties: bar_a placed earlier, bar_b the bar being tied in.
+  struct Draft {
+    std::size_t crossing;
+    std::size_t a, b;  // bar indices
+    double s_b;
+  };
+  std::vector<std::vector<Draft>> per_bar(n);
+  for (std::size_t k = 0; k < crossings.size(); ++k) {
+    if (!tied[k]) continue;
+    const Crossing& c = crossings[k];
+    std::size_t a = static_cast<std::size_t>(c.bar_a.value());
+    std::size_t b = static_cast<std::size_t>(c.bar_b.value());
+    double s_b = c.s_b_m;
+    if (pos[a] > pos[b]) {
+      std::swap(a, b);
+      s_b = c.s_a_m;
+    }
+    per_bar[b].push_back({k, a, b, s_b});
+  }
+  std::int64_t next_tie = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t b = order[k];
+    std::vector<Draft>& drafts = per_bar[b];
+    // Ties away from the grippers first, along the bar; then those near a gripper, each after
+    // that gripper let go.
+    auto near_robot = [&](const Draft& d) -> int {
+      const Vector3d& p = crossings[d.crossing].p_Cage;
+      for (std::size_t g = 0; g < grip_points[b].size(); ++g) {
+        if ((p - grip_points[b][g]).norm() < kReleaseDistanceM) return g == 0 ? 0 : 2;
+      }
+      return -1;
+    };
+    std::stable_sort(drafts.begin(), drafts.end(), [&](const Draft& x, const Draft& y) {
+      const bool nx = near_robot(x) >= 0, ny = near_robot(y) >= 0;
+      if (nx != ny) return !nx;
+      return x.s_b < y.s_b;
+    });
+    TieInstruction instr;
+    instr.bar = cage.bars[b].id;
+    bool released[3] = {false, false, false};
+    for (const Draft& d : drafts) {
+      const Crossing& c = crossings[d.crossing];
+      TiePoint tie;
+      tie.id = TieId(next_tie++);
+      tie.bar_a = cage.bars[d.a].id;
+      tie.bar_b = cage.bars[d.b].id;
+      const bool a_is_ca = c.bar_a == tie.bar_a;
+      const Vector3d dir_a = a_is_ca ? c.dir_a_Cage : c.dir_b_Cage;
+      const Vector3d dir_b = a_is_ca ? c.dir_b_Cage : c.dir_a_Cage;
+      Vector3d nrm = dir_a.cross(dir_b);
+      if (nrm.norm() < 1e-6) {
+        nrm = kZ - kZ.dot(dir_a) * dir_a;
+        if (nrm.norm() < 1e-6) nrm = kY - kY.dot(dir_a) * dir_a;
+      }
+      nrm.normalize();
+      // Approach: from above when the bars lie in a horizontal-ish plane (mats), else from the
+      // outside of the cage (vertical faces, beam and column sides).
+      Vector3d approach = nrm;
+      if (std::abs(nrm.z()) >= 0.5) {
+        if (approach.z() > 0) approach = -approach;
+      } else if (approach.dot(c.p_Cage - centre_Cage) > 0) {
+        approach = -approach;
+      }
+      tie.X_CageTie = FrameAt(c.p_Cage, dir_a, approach);
+      const int robot = near_robot(d);
+      if (robot >= 0 && !released[robot]) {
+        instr.releases.push_back({tie.id, robot});
+        released[robot] = true;
+      }
+      instr.tie_order.push_back(tie.id);
+      sup.ties.push_back(tie);
+    }
+    sup.tie_instructions.push_back(std::move(instr));
+  }
+  // Ties listed by id.
+  cage.supplementary = std::move(sup);
+  return std::move(cage);
+}
+
+// U-bar: web from `web_bottom` to `web_top` (centreline corners), both legs `leg_vec` long from
+// the web towards the leg ends. Vertices start at the end of the bottom leg.
+std::vector<Vector3d> UBar(const Vector3d& web_bottom, const Vector3d& web_top,
+                           const Vector3d& leg_vec) {
+  return {web_bottom + leg_vec, web_bottom, web_top, web_top + leg_vec};
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+Cage GenerateRc1(const Rc1Params& p) {
+  Require(p.length_m > 0.2, "Rc1Params.length_m", p.length_m);
+  Require(p.width_m > 0.05, "Rc1Params.width_m", p.width_m);
+  Require(p.height_m > 0.05, "Rc1Params.height_m", p.height_m);
+  Require(p.cover_m >= 0, "Rc1Params.cover_m", p.cover_m);
+  Require(p.stirrup_spacing_max_m > 0, "Rc1Params.stirrup_spacing_max_m", p.stirrup_spacing_max_m);
+  Require(p.bottom_count >= 2, "Rc1Params.bottom_count", p.bottom_count);
+  Require(p.top_count >= 2, "Rc1Params.top_count", p.top_count);
+  Require(p.crossing_gap_m >= 0, "Rc1Params.crossing_gap_m", p.crossing_gap_m);
+  for (double d : {p.bottom_diameter_m, p.top_diameter_m, p.skin_diameter_m, p.stirrup_diameter_m}) {
+    Require(d > 0, "Rc1Params diameter", d);
+  }
+  Builder B("rc1", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, c = p.cover_m, L = p.length_m, W = p.width_m, H = p.height_m;
+  const double dS = p.stirrup_diameter_m, rS = MinCenterlineBendRadiusM(dS);
+  const double u0 = c + dS / 2, u1 = W - c - dS / 2, v0 = c + dS / 2, v1 = H - c - dS / 2;
+  const double delta = 0.5 * (dS + 0.001);
+  const int n_st = CountFor(L - 2 * p.stirrup_end_distance_m, p.stirrup_spacing_max_m);
+  const std::vector<double> xs = Spread(p.stirrup_end_distance_m, L - p.stirrup_end_distance_m, n_st);
+  for (int k = 0; k < n_st; ++k) {
+    BarInfo bi{Role::kLink, 0, k, n_st, 0, {}};
+    const double vm = 0.5 * (v0 + v1);
+    bi.grips = {GripSpec{-1, {xs[k], u0, vm}, kY, false}, GripSpec{-1, {xs[k], u1, vm}, -kY, false}};
+    B.Add("D", ShapeKind::kClosedLink, dS,
+          ClosedLink({xs[k], 0, 0}, kY, kZ, kX, u0, u1, v0, v1, rS, p.hook_tail_diameters * dS,
+                     delta, k % 2 == 1),
+          rS, bi);
+  }
+  const double x0 = c, x1 = L - c;
+  auto longitudinal = [&](const std::string& group, double d, double y, double z, bool corner,
+                          int stage, int index) {
+    BarInfo bi{corner ? Role::kLongCorner : Role::kLongOther, 0, index, 0, stage, {}};
+    B.AddStraight(group, d, {x0, y, z}, {x1, y, z}, bi);
+  };
+  // Bottom: corners in the stirrup corners, the others on the bottom leg.
+  {
+    const double d = p.bottom_diameter_m;
+    const double t = CornerInset(rS, dS / 2 + g + kChordMargin + d / 2);
+    const double z_mid = v0 + dS / 2 + g + d / 2;
+    const std::vector<double> ys = Spread(u0 + t, u1 - t, p.bottom_count);
+    for (int i = 0; i < p.bottom_count; ++i) {
+      const bool corner = i == 0 || i == p.bottom_count - 1;
+      longitudinal("A", d, ys[i], corner ? v0 + t : z_mid, corner, corner ? 1 : 2, i);
+    }
+  }
+  // Skin bars at mid-height against the side legs.
+  {
+    const double d = p.skin_diameter_m;
+    const double off = dS / 2 + g + d / 2;
+    longitudinal("C", d, u0 + off, H / 2, false, 3, 0);
+    longitudinal("C", d, u1 - off, H / 2, false, 3, 1);
+  }
+  // Top.
+  {
+    const double d = p.top_diameter_m;
+    const double t = CornerInset(rS, dS / 2 + g + kChordMargin + d / 2);
+    const double z_mid = v1 - (dS / 2 + g + d / 2);
+    const std::vector<double> ys = Spread(u0 + t, u1 - t, p.top_count);
+    for (int i = 0; i < p.top_count; ++i) {
+      const bool corner = i == 0 || i == p.top_count - 1;
+      longitudinal("B", d, ys[i], corner ? v1 - t : z_mid, corner, corner ? 4 : 5, i);
+    }
+  }
+  // Ties: every corner bar at every stirrup; the other bars at alternate stirrups.
+  const TieSelector select = [](const Cage&, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      const BarInfo& a = info[static_cast<std::size_t>(cr[k].bar_a.value())];
+      const BarInfo& b = info[static_cast<std::size_t>(cr[k].bar_b.value())];
+      const BarInfo* link = a.role == Role::kLink ? &a : b.role == Role::kLink ? &b : nullptr;
+      const BarInfo* bar = link == &a ? &b : &a;
+      if (!link || bar->role == Role::kLink) continue;
+      t[k] = bar->role == Role::kLongCorner || link->index % 2 == 0;
+    }
+    return t;
+  };
+  return Finalize(B, select, {L / 2, W / 2, H / 2});
+}
+
+// ---------------------------------------------------------------------------------------------
+Cage GenerateRc2(const Rc2Params& p) {
+  Require(p.length_m > 0.2, "Rc2Params.length_m", p.length_m);
+  Require(p.width_m > 0.08, "Rc2Params.width_m", p.width_m);
+  Require(p.cover_m >= 0, "Rc2Params.cover_m", p.cover_m);
+  Require(p.level_spacing_max_m > 0.03, "Rc2Params.level_spacing_max_m", p.level_spacing_max_m);
+  Require(p.vertical_diameter_m > 0, "Rc2Params.vertical_diameter_m", p.vertical_diameter_m);
+  Require(p.link_diameter_m > 0, "Rc2Params.link_diameter_m", p.link_diameter_m);
+  Require(p.crossing_gap_m >= 0, "Rc2Params.crossing_gap_m", p.crossing_gap_m);
+  Builder B("rc2", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, c = p.cover_m, L = p.length_m, W = p.width_m;
+  const double dS = p.link_diameter_m, rS = MinCenterlineBendRadiusM(dS), dV = p.vertical_diameter_m;
+  const double u0 = c + dS / 2, u1 = W - c - dS / 2;
+  const double mid = W / 2;
+  const double delta = 0.5 * (dS + 0.001);
+  // The diamond sits beside the square, far enough that neither touches the other.
+  const double diamond_offset = dS + g + 2 * delta + 0.002;
+  const int n_lv = CountFor(L - 2 * p.level_end_distance_m, p.level_spacing_max_m);
+  const std::vector<double> xs = Spread(p.level_end_distance_m, L - p.level_end_distance_m, n_lv);
+  const double t_corner = CornerInset(rS, dS / 2 + g + kChordMargin + dV / 2);
+  const double mid_off = dS / 2 + g + kChordMargin + dV / 2;  // mid bars from the square legs
+  const double m_lo = u0 + mid_off, m_hi = u1 - mid_off;       // mid bars' coordinates
+  const double t_diamond = CornerInset(rS, dS / 2 + g + kChordMargin + dV / 2);
+  const double reach = t_diamond * std::sqrt(2.0);  // mid bar centre to diamond vertex
+  for (int k = 0; k < n_lv; ++k) {
+    BarInfo bi{Role::kLink, 0, k, n_lv, 0, {}};
+    bi.grips = {GripSpec{-1, {xs[k], u0, mid}, kY, false}, GripSpec{-1, {xs[k], u1, mid}, -kY, false}};
+    B.Add("B", ShapeKind::kClosedLink, dS,
+          ClosedLink({xs[k], 0, 0}, kY, kZ, kX, u0, u1, u0, u1, rS, p.hook_tail_diameters * dS,
+                     delta, k % 2 == 1),
+          rS, bi);
+  }
+  for (int k = 0; k < n_lv; ++k) {
+    const double x = xs[k] + diamond_offset;
+    const Vector3d left(x, m_lo - reach, mid), bottom(x, mid, m_lo - reach), top(x, mid, m_hi + reach);
+    const double side = (bottom - left).norm();
+    const Vector3d eu = (bottom - left).normalized(), ev = (top - left).normalized();
+    BarInfo bi{Role::kDiamond, 0, k, n_lv, 1, {}};
+    const Vector3d centre(x, mid, mid);
+    const Vector3d m1 = 0.5 * (left + top), m2 = top + 0.5 * (bottom - left);
+    bi.grips = {GripSpec{-1, m1, (centre - m1).normalized(), false},
+                GripSpec{-1, m2, (centre - m2).normalized(), false}};
+    B.Add("C", ShapeKind::kClosedLink, dS,
+          ClosedLink(left, eu, ev, kX, 0.0, side, 0.0, side, rS, p.hook_tail_diameters * dS, delta,
+                     false),
+          rS, bi);
+  }
+  const double x0 = c, x1 = L - c;
+  int idx = 0;
+  for (const auto& [y, z] : std::vector<std::pair<double, double>>{
+           {u0 + t_corner, u0 + t_corner}, {u1 - t_corner, u0 + t_corner},
+           {u1 - t_corner, u1 - t_corner}, {u0 + t_corner, u1 - t_corner}}) {
+    B.AddStraight("A", dV, {x0, y, z}, {x1, y, z}, BarInfo{Role::kLongCorner, 0, idx++, 4, 2, {}});
+  }
+  idx = 0;
+  for (const auto& [y, z] : std::vector<std::pair<double, double>>{
+           {mid, m_lo}, {m_hi, mid}, {mid, m_hi}, {m_lo, mid}}) {
+    B.AddStraight("A", dV, {x0, y, z}, {x1, y, z}, BarInfo{Role::kLongOther, 0, idx++, 4, 3, {}});
+  }
+  // Ties: corner bars at every square, mid bars at every diamond and at alternate squares.
+  const TieSelector select = [](const Cage&, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      const BarInfo& a = info[static_cast<std::size_t>(cr[k].bar_a.value())];
+      const BarInfo& b = info[static_cast<std::size_t>(cr[k].bar_b.value())];
+      const bool a_link = a.role == Role::kLink || a.role == Role::kDiamond;
+      const bool b_link = b.role == Role::kLink || b.role == Role::kDiamond;
+      if (a_link == b_link) continue;
+      const BarInfo& link = a_link ? a : b;
+      const BarInfo& bar = a_link ? b : a;
+      if (link.role == Role::kDiamond) t[k] = bar.role == Role::kLongOther;
+      else t[k] = bar.role == Role::kLongCorner || link.index % 2 == 0;
+    }
+    return t;
+  };
+  return Finalize(B, select, {L / 2, W / 2, W / 2});
+}
+
+// ---------------------------------------------------------------------------------------------
+Cage GenerateRc3(const Rc3Params& p) {
+  Require(p.length_m > 0.2, "Rc3Params.length_m", p.length_m);
+  Require(p.pile_diameter_m > p.vertical_circle_diameter_m, "Rc3Params.pile_diameter_m",
+          p.pile_diameter_m);
+  Require(p.vertical_circle_diameter_m > 0.05, "Rc3Params.vertical_circle_diameter_m",
+          p.vertical_circle_diameter_m);
+  Require(p.vertical_count >= 3, "Rc3Params.vertical_count", p.vertical_count);
+  Require(p.hoop_spacing_max_m > 0.02, "Rc3Params.hoop_spacing_max_m", p.hoop_spacing_max_m);
+  Require(p.crossing_gap_m >= 0, "Rc3Params.crossing_gap_m", p.crossing_gap_m);
+  for (double d : {p.vertical_diameter_m, p.hoop_diameter_m, p.ring_diameter_m}) {
+    Require(d > 0, "Rc3Params diameter", d);
+  }
+  Builder B(p.helix ? "rc3-helix" : "rc3", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, L = p.length_m, D = p.pile_diameter_m;
+  const double yc = D / 2, zc = D / 2;
+  const double Rv = p.vertical_circle_diameter_m / 2, dV = p.vertical_diameter_m;
+  const double dH = p.hoop_diameter_m, dR = p.ring_diameter_m;
+  const double Rh = Rv + dV / 2 + g + kChordMargin + dH / 2;  // verticals sit inside the hoops
+  const double Rr = Rv - dV / 2 - g - dR / 2;                 // rings inside the verticals
+  const int nv = p.vertical_count;
+  const double seam = kPi / 2 + kPi / nv;  // between two verticals
+  auto at = [&](double x, double r, double th) {
+    return Vector3d(x, yc + r * std::cos(th), zc + r * std::sin(th));
+  };
+  // Closed circle as a circumscribed octagon with the circle's radius at every corner: exact arcs.
+  auto circle = [&](double x, double r) {
+    constexpr int kN = 8;
+    std::vector<Vector3d> v{at(x, r, seam)};
+    for (int k = 0; k < kN; ++k) v.push_back(at(x, r / std::cos(kPi / kN), seam + (k + 0.5) * 2 * kPi / kN));
+    v.push_back(at(x, r, seam));
+    return v;
+  };
+  auto ring_grips = [&](double x, double r) {
+    const double a = 50.0 * kPi / 180.0;
+    return std::vector<GripSpec>{GripSpec{-1, at(x, r, kPi / 2 + a), (Vector3d(x, yc, zc) - at(x, r, kPi / 2 + a)).normalized(), false},
+                                 GripSpec{-1, at(x, r, kPi / 2 - a), (Vector3d(x, yc, zc) - at(x, r, kPi / 2 - a)).normalized(), false}};
+  };
+  int ri = 0;
+  for (double x : p.ring_positions_m) {
+    Require(x > 0 && x < L, "Rc3Params.ring_positions_m", x);
+    BarInfo bi{Role::kRing, 0, ri++, static_cast<int>(p.ring_positions_m.size()), 0, ring_grips(x, Rr)};
+    B.Add("C", ShapeKind::kHoop, dR, circle(x, Rr), Rr, bi);
+  }
+  const double h0 = p.hoop_end_distance_m, h1 = L - p.hoop_end_distance_m;
+  if (!p.helix) {
+    const int nh = CountFor(h1 - h0, p.hoop_spacing_max_m);
+    const std::vector<double> xs = Spread(h0, h1, nh);
+    for (int k = 0; k < nh; ++k) {
+      BarInfo bi{Role::kHoop, 0, k, nh, 1, ring_grips(xs[k], Rh)};
+      B.Add("B", ShapeKind::kHoop, dH, circle(xs[k], Rh), Rh, bi);
+    }
+  } else {
+    const int turns = static_cast<int>(std::ceil((h1 - h0) / p.hoop_spacing_max_m - 1e-9));
+    const double pitch = (h1 - h0) / turns;
+    // Pre-sampled: sagitta of each chord at most half the chord error.
+    const int per_turn = static_cast<int>(
+        std::ceil(kPi / std::acos(1.0 - 0.5 * geometry::kDefaultChordErrorM / Rh)));
+    std::vector<Vector3d> v;
+    for (int i = 0; i <= turns * per_turn; ++i) {
+      const double f = static_cast<double>(i) / per_turn;
+      v.push_back(at(h0 + pitch * f, Rh, seam + 2 * kPi * f));
+    }
+    BarInfo bi{Role::kHelix, 0, 0, 1, 1, {}};
+    bi.grips = {GripSpec{0.22, {0, yc, zc}, -kZ, true}, GripSpec{0.78, {0, yc, zc}, -kZ, true}};
+    B.Add("B", ShapeKind::kHelix, dH, v, 0.0, bi);
+  }
+  for (int k = 0; k < nv; ++k) {
+    const double th = kPi / 2 + 2 * kPi * k / nv;
+    B.AddStraight("A", dV, at(p.end_cover_m, Rv, th), at(L - p.end_cover_m, Rv, th),
+                  BarInfo{Role::kVertical, 0, k, nv, 2, {}});
+  }
+  // Ties: rings at every crossing; hoops at alternate verticals (a checkerboard along the
+  // pile); the helix at alternate crossings along it.
+  const TieSelector select = [](const Cage&, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    std::vector<std::pair<double, std::size_t>> helix;
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      const BarInfo& a = info[static_cast<std::size_t>(cr[k].bar_a.value())];
+      const BarInfo& b = info[static_cast<std::size_t>(cr[k].bar_b.value())];
+      const BarInfo* v = a.role == Role::kVertical ? &a : b.role == Role::kVertical ? &b : nullptr;
+      if (!v) continue;
+      const BarInfo& o = v == &a ? b : a;
+      if (o.role == Role::kRing) t[k] = true;
+      if (o.role == Role::kHoop) t[k] = (o.index + v->index) % 2 == 0;
+      if (o.role == Role::kHelix) helix.push_back({&o == &a ? cr[k].s_a_m : cr[k].s_b_m, k});
+    }
+    std::sort(helix.begin(), helix.end());
+    for (std::size_t i = 0; i < helix.size(); i += 2) t[helix[i].second] = true;
+    return t;
+  };
+  return Finalize(B, select, {L / 2, yc, zc});
+}
+
+// ---------------------------------------------------------------------------------------------
+Cage GenerateRc4(const Rc4Params& p) {
+  Require(p.length_m > 0.4, "Rc4Params.length_m", p.length_m);
+  Require(p.width_m > 0.4, "Rc4Params.width_m", p.width_m);
+  Require(p.depth_m > 0.1, "Rc4Params.depth_m", p.depth_m);
+  Require(p.cover_m >= 0, "Rc4Params.cover_m", p.cover_m);
+  Require(p.bottom_spacing_max_m > 0.02, "Rc4Params.bottom_spacing_max_m", p.bottom_spacing_max_m);
+  Require(p.top_spacing_max_m > 0.02, "Rc4Params.top_spacing_max_m", p.top_spacing_max_m);
+  Require(p.u_leg_m > 0.05, "Rc4Params.u_leg_m", p.u_leg_m);
+  Require(p.crossing_gap_m >= 0, "Rc4Params.crossing_gap_m", p.crossing_gap_m);
+  for (double d : {p.bottom_diameter_m, p.top_diameter_m, p.u_diameter_m}) {
+    Require(d > 0, "Rc4Params diameter", d);
+  }
+  Builder B("rc4", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, c = p.cover_m, L = p.length_m, W = p.width_m, H = p.depth_m;
+  const double d0 = p.bottom_diameter_m, d1 = p.top_diameter_m, dU = p.u_diameter_m;
+  const double rU = MinCenterlineBendRadiusM(dU);
+  // Layers: bottom x (lowest), bottom y, top y, top x (uppermost).
+  const double z_bx = c + d0 / 2, z_by = z_bx + d0 + g, z_tx = H - c - d1 / 2, z_ty = z_tx - d1 - g;
+  // Bars end one U diameter inside the cover (the U webs are there).
+  const double end = c + dU;
+  const double in0 = c + dU / 2 + rU + std::max(d0, d1) / 2 + g;  // first bar past the U bends
+  const int nb = CountFor(L - 2 * end, p.bottom_spacing_max_m);
+  const int nbx = CountFor(W - 2 * end, p.bottom_spacing_max_m);  // x-bars across y
+  const int nt = CountFor(W - 2 * end, p.top_spacing_max_m);
+  const std::vector<double> y_bx = Spread(c + dU + d0 / 2, W - (c + dU + d0 / 2), nbx);
+  const std::vector<double> x_by = Spread(in0, L - in0, nb);
+  const std::vector<double> y_tx = Spread(in0, W - in0, nt);
+  const std::vector<double> x_ty = Spread(in0, L - in0, nt);
+  for (int i = 0; i < nbx; ++i)
+    B.AddStraight("A", d0, {end, y_bx[i], z_bx}, {L - end, y_bx[i], z_bx}, BarInfo{Role::kMatX, 0, i, nbx, 0, {}});
+  for (int j = 0; j < nb; ++j)
+    B.AddStraight("A", d0, {x_by[j], end, z_by}, {x_by[j], W - end, z_by}, BarInfo{Role::kMatY, 0, j, nb, 1, {}});
+  for (int j = 0; j < nt; ++j)
+    B.AddStraight("B", d1, {x_ty[j], end, z_ty}, {x_ty[j], W - end, z_ty}, BarInfo{Role::kMatY, 1, j, nt, 2, {}});
+  for (int i = 0; i < nt; ++i)
+    B.AddStraight("B", d1, {end, y_tx[i], z_tx}, {L - end, y_tx[i], z_tx}, BarInfo{Role::kMatX, 1, i, nt, 3, {}});
+  // U-bars: one per top-mat bar on each face; the top leg laps that bar, the bottom leg rests on
+  // the bottom mat (x faces) or one U diameter higher (y faces, above the x-face legs).
+  const double lap = dU / 2 + g + d1 / 2;
+  const double zx_lo = z_by + d0 / 2 + g + dU / 2, zy_lo = zx_lo + dU + g;
+  const double web = c + dU / 2;
+  int ui = 0;
+  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& outward) {
+    BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
+    const Vector3d top_mid = wt + leg.normalized() * (rU + 0.5 * (leg.norm() - rU));
+    bi.grips = {GripSpec{-1, top_mid, -kZ, false}, GripSpec{-1, 0.5 * (wb + wt), -outward, false}};
+    B.Add("C", ShapeKind::kU, dU, UBar(wb, wt, leg), rU, bi);
+  };
+  const double leg_len = p.u_leg_m - dU / 2;
+  for (int face = 0; face < 2; ++face) {  // x = 0, x = L
+    const double xw = face == 0 ? web : L - web;
+    const double sx = face == 0 ? 1.0 : -1.0;
+    for (int i = 0; i < nt; ++i) {
+      const double y = y_tx[i] + (y_tx[i] <= W / 2 ? lap : -lap);
+      add_u({xw, y, zx_lo}, {xw, y, z_tx}, {sx * leg_len, 0, 0}, {-sx, 0, 0});
+    }
+  }
+  for (int face = 0; face < 2; ++face) {  // y = 0, y = W
+    const double yw = face == 0 ? web : W - web;
+    const double sy = face == 0 ? 1.0 : -1.0;
+    for (int j = 0; j < nt; ++j) {
+      const double x = x_ty[j] + (x_ty[j] <= L / 2 ? lap : -lap);
+      add_u({x, yw, zy_lo}, {x, yw, z_ty}, {0, sy * leg_len, 0}, {0, -sy, 0});
+    }
+  }
+  // Chairs between the mats, under top-mat y-bars, clear of the U legs.
+  const double margin = c + p.u_leg_m + 0.05;
+  const double zc_lo = z_by + d0 / 2, zc_hi = z_ty - d1 / 2;
+  for (double y : Spread(margin, W - margin, p.chairs_y)) {
+    for (double xg : Spread(margin, L - margin, p.chairs_x)) {
+      double x = x_ty.front();
+      for (double xt : x_ty) if (std::abs(xt - xg) < std::abs(x - xg)) x = xt;
+      B.AddSupport({x, y, 0.5 * (zc_lo + zc_hi)}, {p.chair_size_m, p.chair_size_m, zc_hi - zc_lo});
+    }
+  }
+  const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
+                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
+    }
+    // U-bars: 2 ties, the first and last crossing of the top leg with the top mat.
+    PerLeg(cage, info, cr, Role::kUBar, [](const BarInfo& o) { return IsMat(o) && o.layer == 1; },
+           [&](int leg, const std::vector<std::size_t>& ks) {
+             if (leg != 1 || ks.empty()) return;
+             t[ks.front()] = true;
+             t[ks.back()] = true;
+           });
+    return t;
+  };
+  return Finalize(B, select, {L / 2, W / 2, H / 2});
+}
+
+// ---------------------------------------------------------------------------------------------
+Cage GenerateRc5(const Rc5Params& p) {
+  Require(p.length_m > 0.5, "Rc5Params.length_m", p.length_m);
+  Require(p.height_m > 0.5, "Rc5Params.height_m", p.height_m);
+  Require(p.thickness_m > 0.08, "Rc5Params.thickness_m", p.thickness_m);
+  Require(p.cover_m >= 0, "Rc5Params.cover_m", p.cover_m);
+  Require(p.spacing_max_m > 0.05, "Rc5Params.spacing_max_m", p.spacing_max_m);
+  Require(p.u_leg_m > 0.05, "Rc5Params.u_leg_m", p.u_leg_m);
+  Require(p.crossing_gap_m >= 0, "Rc5Params.crossing_gap_m", p.crossing_gap_m);
+  for (double d : {p.bar_diameter_m, p.u_diameter_m, p.s_diameter_m}) Require(d > 0, "Rc5Params diameter", d);
+  Builder B("rc5", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, c = p.cover_m, L = p.length_m, W = p.height_m, T = p.thickness_m;
+  const double d = p.bar_diameter_m, dU = p.u_diameter_m, dS = p.s_diameter_m;
+  const double rU = MinCenterlineBendRadiusM(dU), rS = MinCenterlineBendRadiusM(dS);
+  // Faces: horizontals (x-bars) outer, verticals (y-bars) inner.
+  const double z_x0 = c + d / 2, z_y0 = z_x0 + d + g, z_x1 = T - c - d / 2, z_y1 = z_x1 - d - g;
+  const double x_end = c + dU;        // x-bars end inside the U webs
+  const double y_end = c;             // y-bars run to the cover
+  const double in_x = c + dU / 2 + rU + 0.01;
+  const int nv = CountFor(L - 2 * x_end, p.spacing_max_m);  // verticals across x
+  const int nh = CountFor(W - 2 * y_end, p.spacing_max_m);  // horizontals across y
+  const std::vector<double> xv = Spread(in_x, L - in_x, nv);
+  const std::vector<double> yh = Spread(c + d / 2, W - c - d / 2, nh);
+  for (int i = 0; i < nh; ++i)
+    B.AddStraight("A", d, {x_end, yh[i], z_x0}, {L - x_end, yh[i], z_x0}, BarInfo{Role::kMatX, 0, i, nh, 0, {}});
+  for (int j = 0; j < nv; ++j)
+    B.AddStraight("B", d, {xv[j], y_end, z_y0}, {xv[j], W - y_end, z_y0}, BarInfo{Role::kMatY, 0, j, nv, 1, {}});
+  for (int j = 0; j < nv; ++j)
+    B.AddStraight("B", d, {xv[j], y_end, z_y1}, {xv[j], W - y_end, z_y1}, BarInfo{Role::kMatY, 1, j, nv, 2, {}});
+  for (int i = 0; i < nh; ++i)
+    B.AddStraight("A", d, {x_end, yh[i], z_x1}, {L - x_end, yh[i], z_x1}, BarInfo{Role::kMatX, 1, i, nh, 3, {}});
+  // End U-bars on the two vertical edges (x = 0, x = L), one per horizontal pair, legs lapping
+  // the horizontals and crossing the verticals on their inner side.
+  const double sum_u = d / 2 + g + dU / 2;
+  const double zl0 = z_y0 - sum_u, zl1 = z_y1 + sum_u;
+  const double dz = zl0 - z_x0;
+  const double lap = std::sqrt(std::max(0.0, sum_u * sum_u - dz * dz));
+  const double leg_len = p.u_leg_m - dU / 2;
+  int ui = 0;
+  for (int face = 0; face < 2; ++face) {
+    const double xw = face == 0 ? c + dU / 2 : L - c - dU / 2;
+    const double sx = face == 0 ? 1.0 : -1.0;
+    for (int i = 0; i < nh; ++i) {
+      const double y = yh[i] + (yh[i] <= W / 2 ? lap : -lap);
+      BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
+      const Vector3d wb(xw, y, zl0), wt(xw, y, zl1), leg(sx * leg_len, 0, 0);
+      bi.grips = {GripSpec{-1, wt + leg.normalized() * (rU + 0.5 * (leg_len - rU)), -kZ, false},
+                  GripSpec{-1, 0.5 * (wb + wt), {sx, 0, 0}, false}};
+      B.Add("C", ShapeKind::kU, dU, UBar(wb, wt, leg), rU, bi);
+    }
+  }
+  // S-links (Z-shaped) in yz planes beside a vertical: the lower leg crosses horizontal j of the
+  // bottom face, the upper leg horizontal j+1 of the top face. Every 3rd vertical, every 2nd
+  // interior horizontal (the edge horizontals have no room for a link within the cover).
+  const double sum_s = d / 2 + g + dS / 2;
+  const double zs0 = z_x0 + sum_s, zs1 = z_x1 - sum_s;
+  // Full offset (not reduced by the 1 mm height difference as for the U legs): the link's bends
+  // pass through the height of the vertical it laps.
+  const double s_lap = sum_s;
+  const double pitch_h = nh > 1 ? yh[1] - yh[0] : 0.1;
+  const double past = d / 2 + dS / 2 + 0.015;  // leg end beyond the crossed bar
+  int si = 0;
+  for (int j = 1; j < nv; j += 3) {
+    for (int i = 2; i + 1 < nh; i += 2) {
+      const double x = xv[j] + (xv[j] <= L / 2 ? s_lap : -s_lap);
+      const double y_sh = yh[i] + 0.5 * pitch_h;
+      const std::vector<Vector3d> v = {{x, yh[i] - past, zs0}, {x, y_sh, zs0}, {x, y_sh, zs1},
+                                       {x, yh[i + 1] + past, zs1}};
+      BarInfo bi{Role::kSLink, 0, si++, 0, 5, {}};
+      bi.grips = {GripSpec{-1, {x, 0.5 * (y_sh + yh[i + 1] + past), zs1}, -kZ, false},
+                  GripSpec{-1, {x, y_sh, 0.5 * (zs0 + zs1)}, (xv[j] <= L / 2 ? kX : -kX), false}};
+      B.Add("D", ShapeKind::kPolyline, dS, v, rS, bi);
+    }
+  }
+  // Spacers between the faces, under top verticals, away from links and U-bars.
+  const double zc_lo = z_y0 + d / 2, zc_hi = z_y1 - d / 2;
+  for (double y : Spread(0.35 * W, 0.65 * W, p.chairs_y)) {
+    for (double xg : Spread(0.25 * L, 0.75 * L, p.chairs_x)) {
+      int best = -1;
+      for (int j = 0; j < nv; ++j) {
+        if ((j - 1) % 3 == 0) continue;  // verticals with S-links beside them
+        if (best < 0 || std::abs(xv[j] - xg) < std::abs(xv[best] - xg)) best = j;
+      }
+      double yy = y;
+      // Between two horizontals.
+      for (int i = 0; i + 1 < nh; ++i) if (yh[i] <= y && y <= yh[i + 1]) yy = 0.5 * (yh[i] + yh[i + 1]);
+      B.AddSupport({xv[best], yy, 0.5 * (zc_lo + zc_hi)}, {p.chair_size_m, p.chair_size_m, zc_hi - zc_lo});
+    }
+  }
+  const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
+                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
+    }
+    // U-bars: one tie per leg, at the crossing nearest the web.
+    PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int leg, const std::vector<std::size_t>& ks) {
+      if (ks.empty()) return;
+      t[leg == 0 ? ks.back() : ks.front()] = true;
+    });
+    // S-links: both crossings with the horizontals (one per face).
+    PerLeg(cage, info, cr, Role::kSLink, [](const BarInfo& o) { return o.role == Role::kMatX; },
+           [&](int, const std::vector<std::size_t>& ks) {
+             for (std::size_t k : ks) t[k] = true;
+           });
+    return t;
+  };
+  return Finalize(B, select, {L / 2, W / 2, T / 2});
+}
+
+// ---------------------------------------------------------------------------------------------
+Cage GenerateRc6(const Rc6Params& p) {
+  Require(p.length_m > 1.0, "Rc6Params.length_m", p.length_m);
+  Require(p.width_m > 1.0, "Rc6Params.width_m", p.width_m);
+  Require(p.depth_m > 0.1, "Rc6Params.depth_m", p.depth_m);
+  Require(p.cover_m >= 0, "Rc6Params.cover_m", p.cover_m);
+  Require(p.a_spacing_max_m > 0.02, "Rc6Params.a_spacing_max_m", p.a_spacing_max_m);
+  Require(p.b_spacing_max_m > 0.02, "Rc6Params.b_spacing_max_m", p.b_spacing_max_m);
+  Require(p.c_leg_m > 0.05, "Rc6Params.c_leg_m", p.c_leg_m);
+  Require(p.crossing_gap_m >= 0, "Rc6Params.crossing_gap_m", p.crossing_gap_m);
+  for (double d : {p.a_diameter_m, p.b_diameter_m, p.c_diameter_m}) Require(d > 0, "Rc6Params diameter", d);
+  Builder B("rc6", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, c = p.cover_m, L = p.length_m, W = p.width_m, H = p.depth_m;
+  const double dA = p.a_diameter_m, dB = p.b_diameter_m, dC = p.c_diameter_m;
+  const double rC = MinCenterlineBendRadiusM(dC);
+  const double zA0 = c + dA / 2, zB0 = zA0 + dA / 2 + g + dB / 2;
+  const double zA1 = H - c - dA / 2, zB1 = zA1 - (dA / 2 + g + dB / 2);
+  const double a_end = c + dC, b_end = c + dC;  // A and B end inside the U webs
+  const int nA = CountFor(W - 2 * b_end, p.a_spacing_max_m);
+  const int nB = CountFor(L - 2 * a_end, p.b_spacing_max_m);
+  const std::vector<double> yA = Spread(c + dC + dA / 2, W - (c + dC + dA / 2), nA);
+  const double xB_in = c + dC / 2 + rC + dB / 2 + g;  // first B past the U bends
+  const std::vector<double> xB = Spread(xB_in, L - xB_in, nB);
+  for (int i = 0; i < nA; ++i)
+    B.AddStraight("A", dA, {a_end, yA[i], zA0}, {L - a_end, yA[i], zA0}, BarInfo{Role::kMatX, 0, i, nA, 0, {}});
+  for (int i = 0; i < nA; ++i)
+    B.AddStraight("A", dA, {a_end, yA[i], zA1}, {L - a_end, yA[i], zA1}, BarInfo{Role::kMatX, 1, i, nA, 3, {}});
+  for (int j = 0; j < nB; ++j)
+    B.AddStraight("B", dB, {xB[j], b_end, zB0}, {xB[j], W - b_end, zB0}, BarInfo{Role::kMatY, 0, j, nB, 1, {}});
+  for (int j = 0; j < nB; ++j)
+    B.AddStraight("B", dB, {xB[j], b_end, zB1}, {xB[j], W - b_end, zB1}, BarInfo{Role::kMatY, 1, j, nB, 2, {}});
+  // C U-bars. Closing A (short faces): legs beside the A bars, just under/over the B layer.
+  // Closing B (long faces): legs beside the B bars, just over/under the A layer.
+  const double web = c + dC / 2;
+  const double leg_len = p.c_leg_m - dC / 2;
+  int ui = 0;
+  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& outward) {
+    BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
+    const Vector3d top_mid = wt + leg.normalized() * (rC + 0.5 * (leg.norm() - rC));
+    bi.grips = {GripSpec{-1, top_mid, -kZ, false}, GripSpec{-1, 0.5 * (wb + wt), -outward, false}};
+    B.Add("C", ShapeKind::kU, dC, UBar(wb, wt, leg), rC, bi);
+  };
+  {
+    const double sum_b = dB / 2 + g + dC / 2, sum_a = dA / 2 + g + dC / 2;
+    const double z0 = zB0 - sum_b, z1 = zB1 + sum_b;
+    const double dz = z0 - zA0;
+    const double off = std::sqrt(std::max(0.0, sum_a * sum_a - dz * dz));
+    for (int face = 0; face < 2; ++face) {
+      const double xw = face == 0 ? web : L - web;
+      const double sx = face == 0 ? 1.0 : -1.0;
+      for (int i = 0; i < nA; ++i) {
+        const double y = yA[i] + (yA[i] <= W / 2 + 1e-9 ? off : -off);
+        add_u({xw, y, z0}, {xw, y, z1}, {sx * leg_len, 0, 0}, {-sx, 0, 0});
+      }
+    }
+  }
+  {
+    const double sum_a = dA / 2 + g + dC / 2, sum_b = dB / 2 + g + dC / 2;
+    const double z0 = zA0 + sum_a, z1 = zA1 - sum_a;
+    const double dz = z0 - zB0;
+    const double off = std::sqrt(std::max(0.0, sum_b * sum_b - dz * dz));
+    for (int face = 0; face < 2; ++face) {
+      const double yw = face == 0 ? web : W - web;
+      const double sy = face == 0 ? 1.0 : -1.0;
+      for (int j = 0; j < nB; ++j) {
+        const double x = xB[j] + (xB[j] <= L / 2 + 1e-9 ? off : -off);
+        add_u({x, yw, z0}, {x, yw, z1}, {0, sy * leg_len, 0}, {0, -sy, 0});
+      }
+    }
+  }
+  // Chairs (stools) between the mats, under top B bars, clear of the U legs.
+  const double margin = c + p.c_leg_m + 0.05;
+  const double zc_lo = zB0 + dB / 2, zc_hi = zB1 - dB / 2;
+  for (double y : Spread(margin, W - margin, p.chairs_y)) {
+    for (double xg : Spread(margin, L - margin, p.chairs_x)) {
+      double x = xB.front();
+      for (double xb : xB) if (std::abs(xb - xg) < std::abs(x - xg)) x = xb;
+      B.AddSupport({x, y, 0.5 * (zc_lo + zc_hi)}, {p.chair_size_m, p.chair_size_m, zc_hi - zc_lo});
+    }
+  }
+  const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
+                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
+    }
+    // U-bars: 4 ties, the first and last crossing of each leg with the mat it lies in.
+    PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int, const std::vector<std::size_t>& ks) {
+      if (ks.empty()) return;
+      t[ks.front()] = true;
+      t[ks.back()] = true;
+    });
+    return t;
+  };
+  return Finalize(B, select, {L / 2, W / 2, H / 2});
+}
+
+// ---------------------------------------------------------------------------------------------
+std::vector<std::string> ReferenceCageNames() { return {"rc1", "rc2", "rc3", "rc4", "rc5", "rc6"}; }
+
+Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
+  if (name == "rc3") {
+    if (variant.empty() || variant == "hoop") return GenerateRc3({});
+    if (variant == "helix") {
+      Rc3Params p;
+      p.helix = true;
+      return GenerateRc3(p);
+    }
+    throw std::invalid_argument("reference cage rc3 has no variant \"" + std::string(variant) +
+                                "\" (known: hoop, helix)");
+  }
+  if (!variant.empty()) {
+    throw std::invalid_argument("reference cage " + std::string(name) + " has no variant \"" +
+                                std::string(variant) + "\"");
+  }
+  if (name == "rc1") return GenerateRc1({});
+  if (name == "rc2") return GenerateRc2({});
+  if (name == "rc4") return GenerateRc4({});
+  if (name == "rc5") return GenerateRc5({});
+  if (name == "rc6") return GenerateRc6({});
+  throw std::invalid_argument("unknown reference cage \"" + std::string(name) +
+                              "\" (known: rc1, rc2, rc3, rc4, rc5, rc6)");
+}
+
+}  // namespace rebarcell::model
