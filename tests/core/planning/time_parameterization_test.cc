@@ -1,0 +1,267 @@
+// Time parameterization: finite-difference joint speeds and accelerations between the timestamps
+// stay within the limits on many random dense paths; hand-computed trapezoid times; tie dwell.
+#include "core/planning/time_parameterization.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/geometry/random_generator.h"
+
+namespace rebarcell::planning {
+namespace {
+
+using Limits = std::array<kinematics::JointLimits, kCellDof>;
+
+// Limits like the default cell's: gantry axes 1 m/s, 2 m/s^2; arm joints a few rad/s.
+Limits CellLikeLimits(geometry::RandomGenerator& rng) {
+  Limits l{};
+  for (int j = 0; j < kCellDof; ++j) {
+    const bool gantry = j % kRobotDof < 3;
+    l[j].lower = -10.0;
+    l[j].upper = 10.0;
+    l[j].max_speed = gantry ? rng.Uniform(0.5, 1.5) : rng.Uniform(2.0, 7.0);
+    l[j].max_acceleration = gantry ? rng.Uniform(1.0, 3.0) : rng.Uniform(5.0, 20.0);
+  }
+  return l;
+}
+
+// A dense random path: a random walk whose direction drifts, some joints still, steps up to
+// ~1 cm / 0.02 rad, with occasional repeated waypoints and sharp turns.
+Segment RandomSegment(geometry::RandomGenerator& rng, int n) {
+  Segment seg;
+  CellQ q = CellQ::Zero();
+  CellQ dir = CellQ::Zero();
+  std::array<bool, kCellDof> moving{};
+  for (int j = 0; j < kCellDof; ++j) moving[j] = rng.Uniform01() < 0.6;
+  for (int i = 0; i < n; ++i) {
+    seg.waypoints.push_back({q, {}});
+    const double u = rng.Uniform01();
+    if (u < 0.03) continue;  // a repeated waypoint
+    const double turn = u < 0.08 ? 1.0 : 0.15;  // now and then a sharp turn
+    for (int j = 0; j < kCellDof; ++j) {
+      if (!moving[j]) continue;
+      dir[j] = std::clamp(dir[j] + turn * rng.Uniform(-1.0, 1.0), -1.0, 1.0);
+      const double scale = j % kRobotDof < 3 ? 0.01 : 0.02;
+      q[j] += scale * dir[j] * rng.Uniform(0.2, 1.0);
+    }
+  }
+  return seg;
+}
+
+// Relative tolerance of the checks below. The profile meets the limits exactly in real
+// arithmetic (docs/decisions.md); the timestamps are sums of ~1e3 edge times (relative rounding
+// ~1e-16 each, so ~1e-13 on a time of a few seconds, ~1e-10 relative on a 1e-3 s edge), and a
+// finite-difference acceleration divides a difference of two such velocities by such a time:
+// relative errors stay below ~1e-9 of the limit. 1e-7 leaves a margin while any real violation
+// (a wrong profile) is orders of magnitude larger.
+constexpr double kRelTol = 1e-7;
+
+struct Worst {
+  double speed_ratio = 0.0;  // max over joints and edges of |v_j| / (max_speed_j * override)
+  double accel_ratio = 0.0;  // max of |a_j| / max_acceleration_j
+};
+
+// Finite differences between consecutive distinct waypoints. Edge k takes the time from leaving
+// node k (arrival plus any dwell) to reaching node k + 1; the acceleration at a node is
+// (v_out - v_in) / ((dt_in + dt_out) / 2), with a zero-duration edge at rest before the first
+// node, after the last and on both sides of a dwell (the cell is still there).
+Worst CheckSegment(const Limits& limits, const Segment& seg, const TimedSegment& ts,
+                   double speed_override) {
+  struct Node {
+    CellQ q;
+    double arrive, leave;
+    bool rest;
+  };
+  std::vector<Node> nodes;
+  const int n = static_cast<int>(seg.waypoints.size());
+  for (int i = 0; i < n; ++i) {
+    const bool dwell = ts.dwell_waypoint && *ts.dwell_waypoint == i;
+    if (!nodes.empty() && nodes.back().q == seg.waypoints[i].q) {
+      EXPECT_EQ(ts.t_s[i], nodes.back().arrive) << "repeated waypoint " << i;
+      if (dwell) {
+        nodes.back().leave = ts.t_s[i] + ts.dwell_s;
+        nodes.back().rest = true;
+      }
+      continue;
+    }
+    if (!nodes.empty()) {
+      EXPECT_GT(ts.t_s[i], nodes.back().leave) << "waypoint " << i;
+    }
+    nodes.push_back({seg.waypoints[i].q, ts.t_s[i], ts.t_s[i] + (dwell ? ts.dwell_s : 0.0),
+                     dwell});
+  }
+  Worst worst;
+  if (nodes.size() < 2) return worst;
+  const int m = static_cast<int>(nodes.size());
+  std::vector<CellQ> v(m - 1);
+  std::vector<double> dt(m - 1);
+  for (int k = 0; k + 1 < m; ++k) {
+    dt[k] = nodes[k + 1].arrive - nodes[k].leave;
+    v[k] = (nodes[k + 1].q - nodes[k].q) / dt[k];
+    for (int j = 0; j < kCellDof; ++j) {
+      worst.speed_ratio = std::max(
+          worst.speed_ratio, std::abs(v[k][j]) / (limits[j].max_speed * speed_override));
+    }
+  }
+  for (int i = 0; i < m; ++i) {
+    // Incoming and outgoing edges; a rest node sees zero velocity on its dwell side.
+    const bool first = i == 0, last = i == m - 1;
+    auto accel_at = [&](const CellQ& v_in, double dt_in, const CellQ& v_out, double dt_out) {
+      const CellQ a = (v_out - v_in) / (0.5 * (dt_in + dt_out));
+      for (int j = 0; j < kCellDof; ++j) {
+        worst.accel_ratio =
+            std::max(worst.accel_ratio, std::abs(a[j]) / limits[j].max_acceleration);
+      }
+    };
+    const CellQ zero = CellQ::Zero();
+    if (!last && (first || nodes[i].rest)) accel_at(zero, 0.0, v[i], dt[i]);
+    if (!first && (last || nodes[i].rest)) accel_at(v[i - 1], dt[i - 1], zero, 0.0);
+    if (!first && !last && !nodes[i].rest) accel_at(v[i - 1], dt[i - 1], v[i], dt[i]);
+  }
+  return worst;
+}
+
+TEST(TimeParameterization, RandomDensePathsRespectLimits) {
+  geometry::RandomGenerator root(20261213);
+  double max_speed_ratio = 0.0;
+  double max_accel_ratio = 0.0;
+  for (int trial = 0; trial < 60; ++trial) {
+    geometry::RandomGenerator rng = root.Fork(trial);
+    const Limits limits = CellLikeLimits(rng);
+    TimingParams params;
+    params.speed_override = trial % 3 == 0 ? 1.0 : (trial % 3 == 1 ? 0.5 : 0.1);
+    params.tie_dwell_s = trial % 2 == 0 ? 1.0 : 0.0;
+    std::vector<Segment> segments;
+    std::vector<std::optional<int>> dwell;
+    for (int s = 0; s < 3; ++s) {
+      const int n = static_cast<int>(rng.UniformInt(2, 400));
+      segments.push_back(RandomSegment(rng, n));
+      if (s == 1) {
+        segments.back().kind = SegmentKind::kTie;
+        segments.back().tie = model::TieId(trial);
+        dwell.push_back(static_cast<int>(rng.UniformInt(0, n - 1)));
+      } else {
+        dwell.push_back(std::nullopt);
+      }
+    }
+    const TimedBarPlan timed = TimeParameterizeSegments(limits, segments, dwell, params);
+    ASSERT_EQ(timed.segments.size(), segments.size());
+    double prev_end = 0.0;
+    for (std::size_t s = 0; s < segments.size(); ++s) {
+      SCOPED_TRACE("trial " + std::to_string(trial) + " segment " + std::to_string(s));
+      const TimedSegment& ts = timed.segments[s];
+      ASSERT_EQ(ts.t_s.size(), segments[s].waypoints.size());
+      EXPECT_EQ(ts.start_s, prev_end);
+      EXPECT_EQ(ts.t_s.front(), ts.start_s);
+      const Worst w = CheckSegment(limits, segments[s], ts, params.speed_override);
+      EXPECT_LE(w.speed_ratio, 1.0 + kRelTol);
+      EXPECT_LE(w.accel_ratio, 1.0 + kRelTol);
+      max_speed_ratio = std::max(max_speed_ratio, w.speed_ratio);
+      max_accel_ratio = std::max(max_accel_ratio, w.accel_ratio);
+      prev_end = ts.end_s;
+    }
+    EXPECT_EQ(timed.cycle_time_s, prev_end);
+    EXPECT_EQ(timed.ties, 1);
+    ASSERT_EQ(timed.tie_events.size(), 1u);
+    EXPECT_EQ(timed.tie_events[0].dwell_s, params.tie_dwell_s);
+    EXPECT_DOUBLE_EQ(timed.tying_time_s,
+                     timed.segments[1].end_s - timed.segments[1].start_s);
+  }
+  // The limits are not just met but used: the slowest joint sets the pace somewhere.
+  EXPECT_GT(max_speed_ratio, 0.9);
+  EXPECT_GT(max_accel_ratio, 0.5);
+}
+
+Limits UniformLimits(double v, double a) {
+  Limits l{};
+  for (auto& j : l) j = {-10.0, 10.0, v, a};
+  return l;
+}
+
+Segment StraightMove(int joint, double distance, int n) {
+  Segment seg;
+  for (int i = 0; i < n; ++i) {
+    CellQ q = CellQ::Zero();
+    q[joint] = distance * i / (n - 1);
+    seg.waypoints.push_back({q, {}});
+  }
+  return seg;
+}
+
+TEST(TimeParameterization, StraightMoveMatchesTrapezoid) {
+  const Limits limits = UniformLimits(1.0, 2.0);
+  TimingParams params;  // speed override 0.5: cruise at 0.5 m/s
+  // 1 m: accelerate 0.0625 m in 0.25 s, cruise 0.875 m in 1.75 s, decelerate 0.25 s.
+  TimedBarPlan t = TimeParameterizeSegments(limits, {StraightMove(0, 1.0, 1001)}, {std::nullopt},
+                                            params);
+  EXPECT_NEAR(t.cycle_time_s, 2.25, 1e-9);
+  // 0.05 m never reaches cruise: triangle, 2 sqrt(d / a).
+  t = TimeParameterizeSegments(limits, {StraightMove(4, 0.05, 57)}, {std::nullopt}, params);
+  EXPECT_NEAR(t.cycle_time_s, 2.0 * std::sqrt(0.05 / 2.0), 1e-9);
+  // Two joints moving together with different limits: the slower sets the pace (MultiMove).
+  Limits mixed = UniformLimits(4.0, 20.0);
+  mixed[10] = {-10.0, 10.0, 1.0, 2.0};
+  Segment seg = StraightMove(3, 2.0, 801);
+  for (int i = 0; i < 801; ++i) seg.waypoints[i].q[10] = 1.0 * i / 800;
+  t = TimeParameterizeSegments(mixed, {seg}, {std::nullopt}, params);
+  EXPECT_NEAR(t.cycle_time_s, 2.25, 1e-9);
+}
+
+TEST(TimeParameterization, SinglePointHasZeroDuration) {
+  const Limits limits = UniformLimits(1.0, 2.0);
+  Segment one;
+  one.waypoints.push_back({CellQ::Constant(0.3), {}});
+  Segment same = one;
+  same.waypoints.push_back(same.waypoints[0]);
+  same.waypoints.push_back(same.waypoints[0]);
+  const TimedBarPlan t =
+      TimeParameterizeSegments(limits, {one, same, Segment{}}, {std::nullopt, std::nullopt,
+                                                                std::nullopt}, {});
+  EXPECT_EQ(t.cycle_time_s, 0.0);
+  for (double ts : t.segments[1].t_s) EXPECT_EQ(ts, 0.0);
+  EXPECT_TRUE(t.segments[2].t_s.empty());
+}
+
+TEST(TimeParameterization, TieDwellIsAdded) {
+  const Limits limits = UniformLimits(1.0, 2.0);
+  TimingParams params;
+  params.tie_dwell_s = 1.0;
+  // In 0.5 m and back out to the start: the tie is the middle waypoint.
+  Segment seg = StraightMove(20, 0.5, 101);
+  for (int i = 99; i >= 0; --i) seg.waypoints.push_back(seg.waypoints[i]);
+  seg.kind = SegmentKind::kTie;
+  seg.tie = model::TieId(7);
+  const TimedBarPlan t = TimeParameterizeSegments(limits, {seg}, {100}, params);
+  // Each way: 0.5 m at 0.5 m/s, 2 m/s^2: 0.5 / 0.5 + 0.5 / 2 = 1.25 s.
+  EXPECT_NEAR(t.segments[0].t_s[100], 1.25, 1e-9);
+  EXPECT_GT(t.segments[0].t_s[101], t.segments[0].t_s[100] + 1.0);  // left after the dwell
+  EXPECT_NEAR(t.cycle_time_s, 1.25 + 1.0 + 1.25, 1e-9);
+  EXPECT_EQ(t.ties, 1);
+  ASSERT_EQ(t.tie_events.size(), 1u);
+  EXPECT_EQ(t.tie_events[0].tie, model::TieId(7));
+  EXPECT_NEAR(t.tie_events[0].t_s, 1.25, 1e-9);
+  EXPECT_DOUBLE_EQ(t.tying_time_s, t.cycle_time_s);
+  EXPECT_NEAR(t.ties_per_hour(), 3600.0 / 3.5, 1e-6);
+  // Without the dwell the robot still stops at the tie: 1 s less.
+  params.tie_dwell_s = 0.0;
+  EXPECT_NEAR(TimeParameterizeSegments(limits, {seg}, {100}, params).cycle_time_s, 2.5, 1e-9);
+}
+
+TEST(TimeParameterization, RejectsBadInput) {
+  Limits limits = UniformLimits(1.0, 2.0);
+  const Segment seg = StraightMove(0, 1.0, 11);
+  TimingParams bad;
+  bad.speed_override = 0.0;
+  EXPECT_THROW(TimeParameterizeSegments(limits, {seg}, {std::nullopt}, bad),
+               std::invalid_argument);
+  EXPECT_THROW(TimeParameterizeSegments(limits, {seg}, {11}, {}), std::invalid_argument);
+  EXPECT_THROW(TimeParameterizeSegments(limits, {seg}, {}, {}), std::invalid_argument);
+  limits[5].max_acceleration = 0.0;
+  EXPECT_THROW(TimeParameterizeSegments(limits, {seg}, {std::nullopt}, {}),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rebarcell::planning
