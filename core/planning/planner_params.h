@@ -30,9 +30,9 @@ struct RebarPathParams {
   // Stop rule (docs/decisions.md): push until every neighbour is at least influence_distance_m
   // away (where the potential vanishes).
   double lift_step_m = 0.01;            // lift waypoints every 10 mm (each one checked)
-  double clearance_above_cage_m = 0.08; // lift until the bar's lowest point is this far above
+  double clearance_above_cage_m = 0.05; // lift until the bar's lowest point is this far above
                                         // the highest installed bar point
-  double transport_height_m = 0.35;     // bar's lowest point above the cage top while carried
+  double transport_height_m = 0.12;     // bar's lowest point above the cage top while carried
   double above_fixture_m = 0.25;        // lowering into the fixture starts this far above it
   double thread_step_m = 0.05;          // threading: try a lift after every 5 cm along the axis
   double max_thread_m = 3.5;            // threading: give up after this distance
@@ -57,7 +57,8 @@ struct TieParams {
 // Pick-and-place search (seed §5.4).
 struct TransportParams {
   int samples_per_waypoint = 6;    // gantry samples tried at each rebar waypoint
-  int max_expansions = 4000;       // depth-first search nodes in all
+  int max_expansions = 600;        // depth-first search nodes in all
+  std::int64_t max_collision_checks = 400000;  // collision states the search may examine
   double grasp_approach_m = 0.06;  // pre-grasp above the grips at the fixture
 };
 
@@ -69,6 +70,10 @@ struct PlannerParams {
   TieParams tie;
   TransportParams transport;
   RrtParams rrt;
+  // Gantry y of the tying robot while it waits (x at the midpoint of the outer robots, z and
+  // arm at the cell's safe position): the far side of the table, out of the corridor the bars
+  // travel through between the cage and the fixture (the cell's safe y, 2.7 m, lies in it).
+  double idle_tying_gantry_y_m = 0.3;
   // Workspace sampling of gantry positions (seed §6.2): r = reach·Beta(1.5, 2.5), φ triangular.
   double beta_alpha = 1.5;
   double beta_beta = 2.5;

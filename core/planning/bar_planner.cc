@@ -1,0 +1,878 @@
+#include "core/planning/bar_planner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+
+#include "core/planning/gantry_sampling.h"
+#include "core/planning/interpolation.h"
+#include "core/planning/rebar_path.h"
+#include "core/planning/reversal.h"
+#include "core/planning/rrt_connect.h"
+
+namespace rebarcell::planning {
+
+namespace {
+
+namespace col = rebarcell::collision;
+using geometry::RigidTransform;
+using kinematics::ArmQ;
+using kinematics::CellModel;
+
+constexpr model::RobotIndex kTyingRobot = 1;
+constexpr model::RobotIndex kPlacingRobots[2] = {0, 2};
+
+RigidTransform TransZ(double z) { return RigidTransform(Eigen::Vector3d(0, 0, z)); }
+
+// What the collision query needs to know about the bar during a motion.
+struct BarScene {
+  std::vector<int> gripping;  // robots whose jaws may touch the bar
+  bool carried = false;       // the bar follows gripping.front()'s TCP
+  const model::TiePoint* tie = nullptr;  // the tying nose may touch this tie's two bars
+};
+
+class Planner {
+ public:
+  Planner(const CellModel& cell, const col::CollisionWorld& world, col::QueryContext& context,
+          const model::Cage& cage, const BarTask& task, const PlannerParams& params,
+          geometry::RandomGenerator& rng, const StopToken& stop, BarPlan& plan)
+      : cell_(cell), world_(world), ctx_(context), cage_(cage), task_(task), p_(params),
+        rng_(rng), stop_(stop), plan_(plan), stats_(plan.stats) {}
+
+  void Run();
+
+ private:
+  bool Setup();
+  bool PlanPlaceConfiguration();
+  bool PlanTiePhase();
+  bool PlanTransport();
+  bool PlanFixtureAndHome();
+  bool TyingRobotHome();
+
+  // Fails the plan (returns false so callers can `return Fail(...)`).
+  bool Fail(PlanStatus status, const std::string& what, const CellQ* q = nullptr);
+  bool Cancelled() {
+    if (!stop_.stop_requested()) return false;
+    Fail(PlanStatus::kCancelled, "cancelled");
+    return true;
+  }
+
+  col::StateQuery Query(const BarScene& s, const RigidTransform& X_CellBar) const;
+  EdgeCheck MakeCheck(BarScene s);
+  bool StateValid(const CellQ& q, const BarScene& s, const RigidTransform& X_CellBar);
+  // The tying robot waiting between the outer two (affine in q).
+  CellQ Idle(const CellQ& q) const {
+    CellQ out = cell_.WithSafePosition(q, kTyingRobot);
+    out[RobotOffset(kTyingRobot) + 1] = p_.idle_tying_gantry_y_m;
+    return out;
+  }
+  StepAdjust MiddleFollows() const {
+    return [this](CellQ& q) { q = Idle(q); };
+  }
+
+  // A free-space move of robot `robot` (others fixed, or the middle robot following) from `from`
+  // to q_goal: joint interpolation when it is valid, else RRT-Connect + shortcut, densified.
+  std::optional<std::vector<Waypoint>> FreeMove(const Waypoint& from, const CellQ& q_goal,
+                                                model::RobotIndex robot, bool middle_follows,
+                                                const BarScene& scene, MotionKind* motion,
+                                                std::string* why);
+  // Robot r from wherever it is back above its grip (free move) and onto it (linear).
+  bool ReturnAndRegrasp(model::RobotIndex r, bool middle_follows);
+  // One tie configuration: robot 1 at the tie's approach, and the dense linear path in.
+  // `q_scene` and `gripping` are the other robots as they stand during the tie.
+  bool SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
+                              const std::vector<int>& gripping, CellQ& q_approach,
+                              std::vector<Waypoint>& in_path);
+
+  void Add(DeconstructionKind kind, MotionKind motion, std::vector<Waypoint> waypoints,
+           const BarScene& scene, std::optional<model::RobotIndex> robot,
+           std::optional<model::TieId> tie, bool tie_contact, bool in_place);
+
+  const CellModel& cell_;
+  const col::CollisionWorld& world_;
+  col::QueryContext& ctx_;
+  const model::Cage& cage_;
+  const BarTask& task_;
+  const PlannerParams& p_;
+  geometry::RandomGenerator& rng_;
+  const StopToken& stop_;
+  BarPlan& plan_;
+  PlanStats& stats_;
+
+  const model::Rebar* rebar_ = nullptr;
+  int bar_index_ = -1;
+  col::BarMask present_;
+  RigidTransform X_BarGrip_[kNumRobots];
+  RigidTransform X_placed_;
+  RigidTransform X_fixture_;
+  std::vector<Eigen::Vector3d> points_Bar_;
+  double lever_ = 0.0;
+  RebarPath rebar_path_;
+  CellQ q_place_ = CellQ::Zero();
+  std::vector<DeconstructionSegment> decon_;
+  Waypoint cur_;
+  std::vector<int> gripping_now_;
+};
+
+bool Planner::Fail(PlanStatus status, const std::string& what, const CellQ* q) {
+  plan_.status = status;
+  std::ostringstream m;
+  m << ToString(status) << ": " << what << " [bar #" << task_.bar.value();
+  if (rebar_ != nullptr) m << " '" << rebar_->label() << "'";
+  char key[32];
+  std::snprintf(key, sizeof key, "0x%016" PRIx64, rng_.key());
+  m << ", rng key " << key << ", seed " << plan_.seed << "]";
+  if (q != nullptr) m << " at q = " << FormatQ(*q);
+  plan_.message = m.str();
+  return false;
+}
+
+col::StateQuery Planner::Query(const BarScene& s, const RigidTransform& X_CellBar) const {
+  col::StateQuery query;
+  query.present = present_;
+  if (s.carried) {
+    const int carrier = s.gripping.front();
+    query.held = col::HeldBar::AtTcp(task_.bar, carrier, X_BarGrip_[carrier].inverse(),
+                                     s.gripping);
+  } else {
+    query.held = col::HeldBar::InCell(task_.bar, X_CellBar, s.gripping);
+  }
+  if (s.tie != nullptr) {
+    query.tie = col::ActiveTie{s.tie->bar_a, s.tie->bar_b, kTyingRobot};
+  }
+  return query;
+}
+
+EdgeCheck Planner::MakeCheck(BarScene s) {
+  return [this, s = std::move(s)](const Waypoint& a, const Waypoint& b) -> std::optional<std::string> {
+    const col::StateQuery query = Query(s, a.X_CellBar);
+    const col::MotionCheck mc = col::CheckMotion(world_, ctx_, Eigen::VectorXd(a.q),
+                                                 Eigen::VectorXd(b.q), query);
+    stats_.collision_checks += mc.num_steps + 1;
+    if (mc.valid) return std::nullopt;
+    return mc.report.Describe();
+  };
+}
+
+bool Planner::StateValid(const CellQ& q, const BarScene& s, const RigidTransform& X_CellBar) {
+  if (!cell_.IsValidState(q)) return false;
+  ++stats_.collision_checks;
+  return col::IsStateValid(world_, ctx_, Eigen::VectorXd(q), Query(s, X_CellBar));
+}
+
+void Planner::Add(DeconstructionKind kind, MotionKind motion, std::vector<Waypoint> waypoints,
+                  const BarScene& scene, std::optional<model::RobotIndex> robot,
+                  std::optional<model::TieId> tie, bool tie_contact, bool in_place) {
+  if (waypoints.size() < 2) return;  // no motion
+  DeconstructionSegment d;
+  d.kind = kind;
+  d.segment.motion = motion;
+  d.segment.robot = robot;
+  d.segment.tie = tie;
+  d.segment.tie_contact = tie_contact;
+  d.segment.gripping = scene.gripping;
+  d.segment.bar_in_place = in_place;
+  cur_ = waypoints.back();
+  d.segment.waypoints = std::move(waypoints);
+  decon_.push_back(std::move(d));
+}
+
+bool Planner::Setup() {
+  rebar_ = cage_.FindBar(task_.bar);
+  bar_index_ = world_.bar_index(task_.bar);
+  if (rebar_ == nullptr || bar_index_ < 0) {
+    return Fail(PlanStatus::kInvalidTask, "the bar is not in the cage or its collision world");
+  }
+  present_ = world_.NoBars();
+  for (model::RebarId id : task_.installed_before) {
+    const int i = world_.bar_index(id);
+    if (i < 0) return Fail(PlanStatus::kInvalidTask, "installed bar #" + std::to_string(id.value()) +
+                                                         " is not in the collision world");
+    present_.set(i, true);
+  }
+  bool have[kNumRobots] = {false, false, false};
+  for (const model::GripPoint& g : task_.grips) {
+    if (g.robot < 0 || g.robot >= kNumRobots) continue;
+    X_BarGrip_[g.robot] = g.X_RebarGrip;
+    have[g.robot] = true;
+  }
+  if (!have[0] || !have[2]) {
+    return Fail(PlanStatus::kInvalidTask, "the bar needs one grip for robot 1 and one for robot 3");
+  }
+  X_placed_ = world_.X_CellRebar(bar_index_);
+  points_Bar_ = rebar_->SampledCenterline_Rebar().points;
+  for (const auto& pt : points_Bar_) lever_ = std::max(lever_, pt.norm());
+  lever_ += 0.5 * rebar_->diameter_m;
+
+  std::vector<Eigen::Vector3d> grip_z;
+  for (int r : kPlacingRobots) grip_z.push_back(X_BarGrip_[r].rotation().col(2));
+  X_fixture_ = FixturePose(cell_.description().fixture.X_CellFixture, X_placed_, points_Bar_, grip_z);
+
+  // The rebar path (§5.1) against the cage as it stands.
+  RebarPathTask rt;
+  rt.X_CellBar_placed = X_placed_;
+  rt.X_CellBar_fixture = X_fixture_;
+  rt.points_Bar = points_Bar_;
+  rt.radius_m = 0.5 * rebar_->diameter_m;
+  double top = cell_.description().table.top_center_m.z();
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (const model::Rebar& b : cage_.bars) {
+    const int i = world_.bar_index(b.id);
+    if (i < 0) continue;
+    const RigidTransform X = world_.X_CellRebar(i);
+    for (const auto& pt : b.SampledCenterline_Rebar().points) {
+      const Eigen::Vector3d q = X * pt;
+      lo = lo.cwiseMin(q.head<2>());
+      hi = hi.cwiseMax(q.head<2>());
+      if (present_.test(i)) top = std::max(top, q.z() + 0.5 * b.diameter_m);
+    }
+  }
+  for (const model::Support& s : cage_.supports) {
+    const RigidTransform X = world_.X_CellCage() * s.X_CageSupport;
+    top = std::max(top, X.translation().z() + 0.5 * s.size_m.z());
+  }
+  rt.cage_top_z_m = top;
+  rt.cage_center_xy_m = 0.5 * (lo + hi);
+  if (rebar_->shape == model::ShapeKind::kStraight) {
+    const auto& v = rebar_->centerline_Rebar.vertices;
+    if (v.size() >= 2) rt.thread_axis_Bar = (v.back() - v.front()).normalized();
+  } else if (rebar_->shape == model::ShapeKind::kClosedLink || rebar_->shape == model::ShapeKind::kHoop) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& pt : points_Bar_) mean += pt;
+    mean /= static_cast<double>(points_Bar_.size());
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& pt : points_Bar_) C += (pt - mean) * (pt - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
+    rt.thread_axis_Bar = eig.eigenvectors().col(0);
+  }
+
+  RebarPathScene scene;
+  scene.neighbours = [&](const RigidTransform& X, double cutoff) {
+    std::vector<NeighbourDistance> out;
+    for (const col::BarDistance& d :
+         col::BarNeighbourDistances(world_, ctx_, task_.bar, X, present_, cutoff)) {
+      NeighbourDistance n;
+      n.bar = d.neighbour_id;
+      n.name = world_.bar_label(d.neighbour);
+      n.distance_m = d.distance_m;
+      n.direction = d.direction_Cell;
+      out.push_back(n);
+    }
+    return out;
+  };
+  scene.collides = [&](const RigidTransform& X) -> std::optional<NeighbourDistance> {
+    const col::CollisionReport rep = col::CheckBarPose(world_, ctx_, task_.bar, X, present_);
+    if (rep.valid) return std::nullopt;
+    NeighbourDistance n;
+    const col::CollisionPair& c = rep.collisions.front();
+    const col::BodyRef& other = c.a.type == col::BodyRef::Type::kHeldBar ? c.b : c.a;
+    if (other.type == col::BodyRef::Type::kBar) n.bar = world_.bar_id(other.index);
+    n.name = c.description;
+    n.distance_m = c.distance_m;
+    return n;
+  };
+  rebar_path_ = PlanRebarPath(scene, rt, p_.rebar_path, stop_);
+  stats_.collision_checks += rebar_path_.checks;
+  stats_.rebar_waypoints = static_cast<std::int64_t>(rebar_path_.X_CellBar.size());
+  if (rebar_path_.status != PlanStatus::kSuccess) {
+    plan_.blocking_bar = rebar_path_.blocking ? rebar_path_.blocking->bar : std::nullopt;
+    return Fail(rebar_path_.status, rebar_path_.message);
+  }
+  return true;
+}
+
+bool Planner::PlanPlaceConfiguration() {
+  struct Cand {
+    Eigen::Vector3d g;
+    ArmQ arm;
+  };
+  std::vector<Cand> cands[kNumRobots];
+  const CellQ home = cell_.home();
+  const int wanted = 3 * std::max(1, p_.place.valid_wanted);
+  for (int r : kPlacingRobots) {
+    const RigidTransform X_grip = X_placed_ * X_BarGrip_[r];
+    const RigidTransform X_pre = X_grip * TransZ(-p_.place.retreat_m);
+    const double phi0 = r == 0 ? M_PI : 0.0;  // outer robots keep to their side of the bar
+    const ArmQ arm_home = home.segment<6>(RobotOffset(r) + 3);
+    for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size()) < wanted; ++s) {
+      if (Cancelled()) return false;
+      ++stats_.samples;
+      const auto g = SampleGantry(cell_, r, X_grip, phi0, p_.beta_alpha, p_.beta_beta, rng_);
+      if (!g) continue;
+      ++stats_.ik_calls;
+      const std::vector<ArmQ> sols = SolveArmIkAll(cell_, r, *g, X_grip, arm_home);
+      for (std::size_t k = 0; k < sols.size() && k < static_cast<std::size_t>(p_.place.ik_per_sample); ++k) {
+        ++stats_.ik_calls;
+        if (!SolveArmIk(cell_, r, *g, X_pre, sols[k])) continue;  // the retreat must exist
+        // The robot alone (the others at home, the middle one between the outer two) must be
+        // free; pairs are checked together below.
+        CellQ q1 = home;
+        q1.segment<3>(RobotOffset(r)) = *g;
+        q1.segment<6>(RobotOffset(r) + 3) = sols[k];
+        if (!StateValid(q1, BarScene{{r}, false, nullptr}, X_placed_)) continue;
+        cands[r].push_back({*g, sols[k]});
+      }
+    }
+  }
+  if (cands[0].empty() || cands[2].empty()) {
+    return Fail(PlanStatus::kNoPlaceConfiguration,
+                std::string("no IK solution at the grip of robot ") + (cands[0].empty() ? "1" : "3") +
+                    " within " + std::to_string(p_.place.max_samples) + " gantry samples");
+  }
+  // Pairs by decreasing spread along the gantry x axis (room for the tying robot, §5.2).
+  struct Pair {
+    double spread;
+    std::size_t i, j;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t i = 0; i < cands[0].size(); ++i) {
+    for (std::size_t j = 0; j < cands[2].size(); ++j) {
+      pairs.push_back({cands[2][j].g.x() - cands[0][i].g.x(), i, j});
+    }
+  }
+  std::stable_sort(pairs.begin(), pairs.end(),
+                   [](const Pair& a, const Pair& b) { return a.spread > b.spread; });
+  const BarScene both{{0, 2}, false, nullptr};
+  const EdgeCheck check = MakeCheck(both);
+  int valid = 0;
+  double best_spread = -1e9;
+  std::string last_why = "every pair breaks the gantry order or collides";
+  for (const Pair& pr : pairs) {
+    if (Cancelled()) return false;
+    CellQ q = home;
+    q.segment<3>(RobotOffset(0)) = cands[0][pr.i].g;
+    q.segment<6>(RobotOffset(0) + 3) = cands[0][pr.i].arm;
+    q.segment<3>(RobotOffset(2)) = cands[2][pr.j].g;
+    q.segment<6>(RobotOffset(2) + 3) = cands[2][pr.j].arm;
+    q = Idle(q);
+    if (!StateValid(q, both, X_placed_)) continue;
+    bool ok = true;
+    for (int r : kPlacingRobots) {
+      const RigidTransform X_pre = X_placed_ * X_BarGrip_[r] * TransZ(-p_.place.retreat_m);
+      InterpolationResult res = InterpolateLinearTcp(
+          cell_, Waypoint{q, X_placed_}, {{r, q.segment<3>(RobotOffset(r)), X_pre}},
+          p_.interpolation, check);
+      stats_.ik_calls += res.ik_calls;
+      if (!res.ok()) {
+        ok = false;
+        last_why = std::string("retreat of robot ") + std::to_string(r + 1) + ": " +
+                   ToString(res.failure) + " (" + res.detail + ")";
+        break;
+      }
+    }
+    if (!ok) continue;
+    // Sorted by spread: the first valid pair has the largest spread of all candidates.
+    if (pr.spread > best_spread) {
+      best_spread = pr.spread;
+      q_place_ = q;
+    }
+    if (++valid >= p_.place.valid_wanted) break;
+  }
+  if (valid == 0) {
+    return Fail(PlanStatus::kNoPlaceConfiguration,
+                "no valid pair of placing configurations among " + std::to_string(pairs.size()) +
+                    " (" + last_why + ")");
+  }
+  return true;
+}
+
+std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, const CellQ& q_goal,
+                                                       model::RobotIndex robot, bool middle_follows,
+                                                       const BarScene& scene, MotionKind* motion,
+                                                       std::string* why) {
+  const EdgeCheck check = MakeCheck(scene);
+  const StepAdjust adjust = middle_follows ? MiddleFollows() : StepAdjust{};
+  InterpolationResult direct = InterpolateJoint(cell_, from, q_goal, p_.interpolation, check, adjust);
+  if (direct.ok()) {
+    *motion = MotionKind::kJoint;
+    return std::move(direct.waypoints);
+  }
+  if (!StateValid(q_goal, scene, from.X_CellBar)) {
+    *why = "the goal configuration is not valid";
+    return std::nullopt;
+  }
+  // RRT-Connect in the robot's 9-DOF space; the other joints fixed (or the middle robot at its
+  // safe place between the outer two, an affine function of the state).
+  const int o = RobotOffset(robot);
+  Eigen::VectorXd lower(kRobotDof), upper(kRobotDof);
+  for (int i = 0; i < kRobotDof; ++i) {
+    lower[i] = cell_.joint_limits()[o + i].lower;
+    upper[i] = cell_.joint_limits()[o + i].upper;
+  }
+  const CellQ base = from.q;
+  auto lift = [&](const Eigen::VectorXd& x) {
+    CellQ q = base;
+    q.segment<kRobotDof>(o) = x;
+    if (adjust) adjust(q);
+    return q;
+  };
+  const RigidTransform X_bar = from.X_CellBar;
+  const col::StateQuery query = Query(scene, X_bar);
+  const StateValidFn state_valid = [&](const Eigen::VectorXd& x) {
+    const CellQ q = lift(x);
+    if (!cell_.IsValidState(q)) return false;
+    ++stats_.collision_checks;
+    return col::IsStateValid(world_, ctx_, Eigen::VectorXd(q), query);
+  };
+  const MotionValidFn motion_valid = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const CellQ qb = lift(b);
+    if (!cell_.IsValidState(qb)) return false;
+    const col::MotionCheck mc =
+        col::CheckMotion(world_, ctx_, Eigen::VectorXd(lift(a)), Eigen::VectorXd(qb), query);
+    stats_.collision_checks += mc.num_steps + 1;
+    return mc.valid;
+  };
+  const Uniform01 uniform = [this] { return rng_.Uniform01(); };
+  ++stats_.rrt_calls;
+  RrtResult rrt = PlanRrtConnect(lower, upper, Eigen::VectorXd(from.q.segment<kRobotDof>(o)),
+                                 Eigen::VectorXd(q_goal.segment<kRobotDof>(o)), state_valid,
+                                 motion_valid, uniform, p_.rrt, stop_);
+  stats_.rrt_iterations += rrt.iterations;
+  if (!rrt.solved) {
+    *why = rrt.cancelled ? "cancelled" : "RRT-Connect found no path in " +
+                                             std::to_string(p_.rrt.max_iterations) + " iterations";
+    return std::nullopt;
+  }
+  const std::vector<Eigen::VectorXd> sparse =
+      ShortcutPath(rrt.path, motion_valid, uniform, p_.rrt.shortcut_attempts);
+  std::vector<Waypoint> dense{from};
+  for (std::size_t i = 1; i < sparse.size(); ++i) {
+    CellQ goal = i + 1 == sparse.size() ? q_goal : lift(sparse[i]);
+    InterpolationResult seg =
+        InterpolateJoint(cell_, dense.back(), goal, p_.interpolation, check, adjust);
+    if (!seg.ok()) {
+      *why = std::string("densified RRT edge failed its re-check: ") + seg.detail;
+      return std::nullopt;
+    }
+    dense.insert(dense.end(), seg.waypoints.begin() + 1, seg.waypoints.end());
+  }
+  *motion = MotionKind::kFreeSpace;
+  return dense;
+}
+
+bool Planner::ReturnAndRegrasp(model::RobotIndex r, bool middle_follows) {
+  const RigidTransform X_grip = X_placed_ * X_BarGrip_[r];
+  const RigidTransform X_pre = X_grip * TransZ(-p_.place.retreat_m);
+  const int o = RobotOffset(r);
+  const Eigen::Vector3d g = q_place_.segment<3>(o);
+  ++stats_.ik_calls;
+  const auto arm_pre = SolveArmIk(cell_, r, g, X_pre, q_place_.segment<6>(o + 3));
+  if (!arm_pre) {
+    return Fail(PlanStatus::kNoPlaceConfiguration,
+                "no IK solution above the grip of robot " + std::to_string(r + 1), &q_place_);
+  }
+  CellQ q_pre = cur_.q;
+  q_pre.segment<3>(o) = g;
+  q_pre.segment<6>(o + 3) = *arm_pre;
+  if (middle_follows) q_pre = Idle(q_pre);
+  BarScene away{gripping_now_, false, nullptr};
+  MotionKind motion = MotionKind::kJoint;
+  std::string why;
+  auto path = FreeMove(cur_, q_pre, r, middle_follows, away, &motion, &why);
+  if (!path) {
+    PlanStatus st = why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath;
+    return Fail(st, "robot " + std::to_string(r + 1) + " cannot move between home and its grip: " + why,
+                &q_pre);
+  }
+  Add(DeconstructionKind::kReturnToBar, motion, std::move(*path), away, r, std::nullopt, false, true);
+  BarScene onto{gripping_now_, false, nullptr};
+  onto.gripping.push_back(r);
+  std::sort(onto.gripping.begin(), onto.gripping.end());
+  InterpolationResult lin = InterpolateLinearTcp(cell_, cur_, {{r, g, X_grip}}, p_.interpolation,
+                                                 MakeCheck(onto),
+                                                 middle_follows ? MiddleFollows() : StepAdjust{});
+  stats_.ik_calls += lin.ik_calls;
+  if (!lin.ok()) {
+    return Fail(PlanStatus::kNoPlaceConfiguration,
+                "robot " + std::to_string(r + 1) + " cannot move onto its grip: " +
+                    ToString(lin.failure) + " (" + lin.detail + ")",
+                &cur_.q);
+  }
+  Add(DeconstructionKind::kRegrasp, MotionKind::kLinearTcp, std::move(lin.waypoints), onto, r,
+      std::nullopt, false, true);
+  gripping_now_ = onto.gripping;
+  return true;
+}
+
+bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
+                                     const std::vector<int>& gripping, CellQ& q_approach,
+                                     std::vector<Waypoint>& in_path) {
+  const RigidTransform X_CellTie = world_.X_CellCage() * tie.X_CageTie;
+  const double sep = cell_.description().min_gantry_x_separation_m;
+  const double x_lo = q_scene[RobotOffset(0)] + sep;
+  const double x_hi = q_scene[RobotOffset(2)] - sep;
+  const BarScene scene{gripping, false, &tie};
+  const EdgeCheck check = MakeCheck(scene);
+  const ArmQ arm_home = cell_.home().segment<6>(RobotOffset(kTyingRobot) + 3);
+  const int o = RobotOffset(kTyingRobot);
+  for (int s = 0; s < p_.tie.max_samples; ++s) {
+    if (Cancelled()) return false;
+    ++stats_.samples;
+    const double roll = rng_.Uniform(-M_PI, M_PI);
+    const RigidTransform X_tcp = X_CellTie * RigidTransform(geometry::RotZ(roll), Eigen::Vector3d::Zero());
+    const auto g = SampleGantry(cell_, kTyingRobot, X_tcp, std::nullopt, p_.beta_alpha,
+                                p_.beta_beta, rng_);
+    if (!g || g->x() < x_lo || g->x() > x_hi) continue;
+    ++stats_.ik_calls;
+    const std::vector<ArmQ> sols = SolveArmIkAll(cell_, kTyingRobot, *g, X_tcp, arm_home);
+    for (std::size_t k = 0; k < sols.size() && k < static_cast<std::size_t>(p_.place.ik_per_sample); ++k) {
+      CellQ q = q_scene;
+      q.segment<3>(o) = *g;
+      q.segment<6>(o + 3) = sols[k];
+      if (!StateValid(q, scene, X_placed_)) continue;
+      const RigidTransform X_app = X_tcp * TransZ(-p_.tie.approach_m);
+      ++stats_.ik_calls;
+      const auto arm_app = SolveArmIk(cell_, kTyingRobot, *g, X_app, sols[k]);
+      if (!arm_app) continue;
+      CellQ qa = q;
+      qa.segment<6>(o + 3) = *arm_app;
+      if (!StateValid(qa, scene, X_placed_)) continue;
+      InterpolationResult lin = InterpolateLinearTcp(cell_, Waypoint{qa, X_placed_},
+                                                     {{kTyingRobot, *g, X_tcp}}, p_.interpolation, check);
+      stats_.ik_calls += lin.ik_calls;
+      if (!lin.ok()) continue;
+      q_approach = qa;
+      in_path = std::move(lin.waypoints);
+      return true;
+    }
+  }
+  plan_.failed_tie = tie.id;
+  return Fail(PlanStatus::kNoTieConfiguration,
+              "no configuration of robot 2 reaches tie #" + std::to_string(tie.id.value()) +
+                  " with its " + std::to_string(p_.tie.approach_m) + " m approach in " +
+                  std::to_string(p_.tie.max_samples) + " samples",
+              &q_scene);
+}
+
+bool Planner::PlanTiePhase() {
+  // De-construction order: all robots home; the robots that still grip at the end of the build
+  // come back and grip; then the ties are undone from the last to the first, and after each the
+  // robots that the build released before it come back.
+  const std::vector<model::TiePoint>& ties = task_.ties;
+  std::vector<int> released;
+  for (const model::Release& r : task_.releases) {
+    if (std::find(released.begin(), released.end(), r.robot) == released.end()) {
+      released.push_back(r.robot);
+    }
+  }
+  cur_ = Waypoint{cell_.home(), X_placed_};
+  gripping_now_.clear();
+  {
+    // The tying robot from its home to where it waits while the others work.
+    const BarScene scene{{}, false, nullptr};
+    MotionKind motion = MotionKind::kJoint;
+    std::string why;
+    auto path = FreeMove(cur_, Idle(cur_.q), kTyingRobot, false, scene, &motion, &why);
+    if (!path) return Fail(PlanStatus::kNoFreePath, "robot 2 cannot move from home to its waiting place: " + why, &cur_.q);
+    Add(DeconstructionKind::kLeaveHome, motion, std::move(*path), scene, kTyingRobot,
+        std::nullopt, false, true);
+  }
+  for (int r : {2, 0}) {
+    if (std::find(released.begin(), released.end(), r) != released.end()) continue;
+    if (!ReturnAndRegrasp(r, /*middle_follows=*/true)) return false;
+  }
+  std::vector<int> pending;  // robots to bring back once the tying robot has moved on
+  for (int k = static_cast<int>(ties.size()) - 1; k >= 0; --k) {
+    const model::TiePoint& tie = ties[static_cast<std::size_t>(k)];
+    // The scene of this tie (build order): the robots released before a later tie still grip.
+    CellQ q_scene = cur_.q;
+    std::vector<int> gripping_at_tie = gripping_now_;
+    for (int r : pending) {
+      q_scene.segment<kRobotDof>(RobotOffset(r)) = q_place_.segment<kRobotDof>(RobotOffset(r));
+      gripping_at_tie.push_back(r);
+    }
+    std::sort(gripping_at_tie.begin(), gripping_at_tie.end());
+    CellQ q_app;
+    std::vector<Waypoint> in_path;
+    if (!SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
+    const BarScene scene{gripping_now_, false, nullptr};
+    MotionKind motion = MotionKind::kJoint;
+    std::string why;
+    CellQ goal = cur_.q;
+    goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) =
+        q_app.segment<kRobotDof>(RobotOffset(kTyingRobot));
+    auto path = FreeMove(cur_, goal, kTyingRobot, false, scene, &motion, &why);
+    if (!path) {
+      plan_.failed_tie = tie.id;
+      return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
+                  "robot 2 cannot reach the approach of tie #" + std::to_string(tie.id.value()) +
+                      ": " + why,
+                  &goal);
+    }
+    if (k + 1 == static_cast<int>(ties.size())) {
+      Add(DeconstructionKind::kLeaveHome, motion, std::move(*path), scene, kTyingRobot,
+          std::nullopt, false, true);
+    } else {
+      Add(DeconstructionKind::kUntie, motion, std::move(*path), scene, kTyingRobot,
+          ties[static_cast<std::size_t>(k + 1)].id, false, true);
+    }
+    for (int r : pending) {
+      if (!ReturnAndRegrasp(r, false)) return false;
+    }
+    pending.clear();
+    // The linear path in was checked in the tie's scene; take the other robots' joints exactly
+    // as they now are (they differ from q_scene only by IK rounding).
+    for (Waypoint& w : in_path) {
+      const RobotQ q1 = w.q.segment<kRobotDof>(RobotOffset(kTyingRobot));
+      w.q = cur_.q;
+      w.q.segment<kRobotDof>(RobotOffset(kTyingRobot)) = q1;
+    }
+    const BarScene at_tie{gripping_now_, false, &tie};
+    // in_path starts at the approach: de-construction goes in and back out.
+    std::vector<Waypoint> in = in_path;
+    in.front() = cur_;  // the approach, exactly where the free move ended
+    Add(DeconstructionKind::kUntie, MotionKind::kLinearTcp, in, at_tie, kTyingRobot, tie.id, true, true);
+    std::vector<Waypoint> out(in.rbegin(), in.rend());
+    Add(DeconstructionKind::kUntie, MotionKind::kLinearTcp, std::move(out), at_tie, kTyingRobot,
+        tie.id, true, true);
+    for (const model::Release& r : task_.releases) {
+      if (r.before_tie == tie.id) pending.push_back(r.robot);
+    }
+  }
+  // The tying robot to its safe place for the placement (between the outer robots where they
+  // will stand), then the robots released before the first tie come back.
+  CellQ q_safe = cur_.q;
+  q_safe.segment<kRobotDof>(RobotOffset(kTyingRobot)) =
+      q_place_.segment<kRobotDof>(RobotOffset(kTyingRobot));
+  if (!ties.empty()) {
+    const BarScene scene{gripping_now_, false, nullptr};
+    MotionKind motion = MotionKind::kJoint;
+    std::string why;
+    auto path = FreeMove(cur_, q_safe, kTyingRobot, false, scene, &motion, &why);
+    if (!path) {
+      return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
+                  "robot 2 cannot go back to its safe place from tie #" +
+                      std::to_string(ties.front().id.value()) + ": " + why,
+                  &q_safe);
+    }
+    Add(DeconstructionKind::kUntie, motion, std::move(*path), scene, kTyingRobot, ties.front().id,
+        false, true);
+  }
+  for (int r : pending) {
+    if (!ReturnAndRegrasp(r, false)) return false;
+  }
+  if ((cur_.q - q_place_).cwiseAbs().maxCoeff() > 1e-9) {
+    // The middle robot ended elsewhere (no ties and a released robot is impossible); move it.
+    const BarScene scene{gripping_now_, false, nullptr};
+    MotionKind motion = MotionKind::kJoint;
+    std::string why;
+    auto path = FreeMove(cur_, q_place_, kTyingRobot, false, scene, &motion, &why);
+    if (!path) return Fail(PlanStatus::kNoFreePath, "robot 2 cannot reach its safe place: " + why, &q_place_);
+    Add(DeconstructionKind::kLeaveHome, motion, std::move(*path), scene, kTyingRobot,
+        std::nullopt, false, true);
+  }
+  return true;
+}
+
+bool Planner::PlanTransport() {
+  // §5.4: depth-first search along the rebar path with mode-3 interpolation between waypoints,
+  // a fixed number of gantry samples per waypoint, backtracking.
+  const std::vector<RigidTransform>& X = rebar_path_.X_CellBar;
+  const int K = static_cast<int>(X.size()) - 1;
+  const BarScene carry{{0, 2}, true, nullptr};
+  const EdgeCheck check = MakeCheck(carry);
+  const StepAdjust adjust = MiddleFollows();
+  std::vector<Waypoint> path{cur_};
+  std::vector<std::size_t> node_at(static_cast<std::size_t>(K) + 1, 0);
+  std::int64_t expansions = 0;
+  const std::int64_t checks_at_start = stats_.collision_checks;
+  int deepest = 0;
+  bool budget = false;
+  std::string last_why;
+
+  // Recursive search; depth = number of rebar waypoints.
+  std::function<bool(int)> dfs = [&](int k) -> bool {
+    if (k == K) return true;
+    if (stop_.stop_requested()) return false;
+    if (++expansions > p_.transport.max_expansions ||
+        stats_.collision_checks - checks_at_start > p_.transport.max_collision_checks) {
+      budget = true;
+      return false;
+    }
+    deepest = std::max(deepest, k);
+    const Waypoint w = path.back();
+    const RigidTransform& X_next = X[static_cast<std::size_t>(k) + 1];
+    for (int c = 0; c <= p_.transport.samples_per_waypoint; ++c) {
+      std::vector<CarryGrip> grips;
+      bool sampled = true;
+      for (int r : kPlacingRobots) {
+        const int o = RobotOffset(r);
+        const RigidTransform X_grip_now = w.X_CellBar * X_BarGrip_[r];
+        const RigidTransform X_grip_next = X_next * X_BarGrip_[r];
+        Eigen::Vector3d g;
+        if (c == 0) {
+          // First candidate: the gantry follows the grip's translation (arm unchanged for a
+          // pure translation of the bar).
+          g = w.q.segment<3>(o) + (X_grip_next.translation() - X_grip_now.translation());
+          for (int i = 0; i < 3; ++i) {
+            const auto& l = cell_.joint_limits()[static_cast<std::size_t>(o + i)];
+            g[i] = std::clamp(g[i], l.lower, l.upper);  // at a limit the arm takes over
+          }
+        } else {
+          ++stats_.samples;
+          const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_grip_next);
+          const Eigen::Vector3d base = cell_.X_CellBase(r, w.q.segment<3>(o)).translation();
+          const double phi0 = std::atan2(base.y() - wc.y(), base.x() - wc.x());
+          const auto s = SampleGantry(cell_, r, X_grip_next, phi0, p_.beta_alpha, p_.beta_beta, rng_);
+          if (!s) {
+            sampled = false;
+            break;
+          }
+          g = *s;
+        }
+        grips.push_back({r, X_BarGrip_[r], g});
+      }
+      if (!sampled) continue;
+      InterpolationResult res =
+          InterpolateBarCarry(cell_, w, X_next, grips, lever_, p_.interpolation, check, adjust);
+      stats_.ik_calls += res.ik_calls;
+      if (!res.ok()) {
+        last_why = std::string(ToString(res.failure)) + " at step " +
+                   std::to_string(res.failed_step) + " (" + res.detail + ")";
+        continue;
+      }
+      const std::size_t size = path.size();
+      path.insert(path.end(), res.waypoints.begin() + 1, res.waypoints.end());
+      node_at[static_cast<std::size_t>(k) + 1] = path.size() - 1;
+      if (dfs(k + 1)) return true;
+      path.resize(size);
+      ++stats_.dfs_backtracks;
+      if (budget || stop_.stop_requested()) return false;
+    }
+    return false;
+  };
+  if (!dfs(0)) {
+    if (Cancelled()) return false;
+    plan_.failed_waypoint = deepest + 1;
+    std::ostringstream m;
+    m << "no path for the carried bar past rebar waypoint " << deepest + 1 << " of " << K << " ("
+      << ToString(rebar_path_.phase[static_cast<std::size_t>(deepest) + 1]) << ")"
+      << (budget ? " within the search budget" : "") << "; last failure: " << last_why;
+    return Fail(budget ? PlanStatus::kBudgetExhausted : PlanStatus::kNoTransportPath, m.str(),
+                &path.back().q);
+  }
+  const std::size_t split = node_at[static_cast<std::size_t>(rebar_path_.extraction_end)];
+  std::vector<Waypoint> extract(path.begin(), path.begin() + static_cast<std::ptrdiff_t>(split) + 1);
+  std::vector<Waypoint> carry_rest(path.begin() + static_cast<std::ptrdiff_t>(split), path.end());
+  Add(DeconstructionKind::kExtract, MotionKind::kBarCarry, std::move(extract), carry, std::nullopt,
+      std::nullopt, false, false);
+  Add(DeconstructionKind::kCarryToFixture, MotionKind::kBarCarry, std::move(carry_rest), carry,
+      std::nullopt, std::nullopt, false, false);
+  cur_ = path.back();
+  return true;
+}
+
+bool Planner::PlanFixtureAndHome() {
+  // Let go at the fixture: both grippers back along -tool z.
+  const BarScene both{{0, 2}, false, nullptr};
+  std::vector<LinearTcpTarget> targets;
+  for (int r : kPlacingRobots) {
+    targets.push_back({r, cur_.q.segment<3>(RobotOffset(r)),
+                       X_fixture_ * X_BarGrip_[r] * TransZ(-p_.transport.grasp_approach_m)});
+  }
+  InterpolationResult lin = InterpolateLinearTcp(cell_, cur_, targets, p_.interpolation,
+                                                 MakeCheck(both), MiddleFollows());
+  stats_.ik_calls += lin.ik_calls;
+  if (!lin.ok()) {
+    return Fail(PlanStatus::kNoTransportPath,
+                std::string("the grippers cannot leave the bar in the fixture: ") +
+                    ToString(lin.failure) + " (" + lin.detail + ")",
+                &cur_.q);
+  }
+  Add(DeconstructionKind::kLetGoAtFixture, MotionKind::kLinearTcp, std::move(lin.waypoints), both,
+      std::nullopt, std::nullopt, false, false);
+  // Home: both placing robots together when the joint-space move is free, else one by one.
+  const BarScene none{{}, false, nullptr};
+  const CellQ home = cell_.home();
+  InterpolationResult direct = InterpolateJoint(cell_, cur_, home, p_.interpolation,
+                                                MakeCheck(none), MiddleFollows());
+  if (direct.ok()) {
+    Add(DeconstructionKind::kGoHome, MotionKind::kJoint, std::move(direct.waypoints), none,
+        std::nullopt, std::nullopt, false, false);
+    return TyingRobotHome();
+  }
+  for (int r : kPlacingRobots) {
+    CellQ goal = cur_.q;
+    goal.segment<kRobotDof>(RobotOffset(r)) = home.segment<kRobotDof>(RobotOffset(r));
+    goal = Idle(goal);
+    MotionKind motion = MotionKind::kJoint;
+    std::string why;
+    auto path = FreeMove(cur_, goal, r, true, none, &motion, &why);
+    if (!path) {
+      return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
+                  "robot " + std::to_string(r + 1) + " cannot go home from the fixture: " + why,
+                  &cur_.q);
+    }
+    Add(DeconstructionKind::kGoHome, motion, std::move(*path), none, r, std::nullopt, false, false);
+  }
+  return TyingRobotHome();
+}
+
+bool Planner::TyingRobotHome() {
+  const BarScene none{{}, false, nullptr};
+  if ((cur_.q - cell_.home()).cwiseAbs().maxCoeff() == 0.0) return true;
+  MotionKind motion = MotionKind::kJoint;
+  std::string why;
+  auto path = FreeMove(cur_, cell_.home(), kTyingRobot, false, none, &motion, &why);
+  if (!path) {
+    return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
+                "robot 2 cannot go home: " + why, &cur_.q);
+  }
+  Add(DeconstructionKind::kGoHome, motion, std::move(*path), none, kTyingRobot, std::nullopt,
+      false, false);
+  return true;
+}
+
+void Planner::Run() {
+  if (!Setup()) return;
+  if (!PlanPlaceConfiguration()) return;
+  if (!PlanTiePhase()) return;
+  if (!PlanTransport()) return;
+  if (!PlanFixtureAndHome()) return;
+  plan_.segments = ReverseIntoBuildOrder(std::move(decon_));
+  plan_.status = PlanStatus::kSuccess;
+  plan_.message = "planned";
+}
+
+}  // namespace
+
+namespace {
+BarPlan PlanBarImpl(const CellModel& cell, const collision::CollisionWorld& world,
+                    collision::QueryContext& context, const model::Cage& cage, const BarTask& task,
+                    const PlannerParams& params, geometry::RandomGenerator& rng,
+                    const StopToken& stop, std::uint64_t seed) {
+  const auto t0 = std::chrono::steady_clock::now();
+  BarPlan plan;
+  plan.bar = task.bar;
+  plan.seed = seed;
+  Planner planner(cell, world, context, cage, task, params, rng, stop, plan);
+  planner.Run();
+  plan.stats.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return plan;
+}
+}  // namespace
+
+BarPlan PlanBar(const CellModel& cell, const collision::CollisionWorld& world,
+                collision::QueryContext& context, const model::Cage& cage, const BarTask& task,
+                const PlannerParams& params, geometry::RandomGenerator& rng,
+                const StopToken& stop) {
+  return PlanBarImpl(cell, world, context, cage, task, params, rng, stop, rng.key());
+}
+
+BarPlan PlanBarWithSeed(const CellModel& cell, const collision::CollisionWorld& world,
+                        collision::QueryContext& context, const model::Cage& cage,
+                        const BarTask& task, const PlannerParams& params, std::uint64_t seed,
+                        const StopToken& stop) {
+  geometry::RandomGenerator rng =
+      geometry::RandomGenerator(seed).Fork(static_cast<std::uint64_t>(task.bar.value()));
+  return PlanBarImpl(cell, world, context, cage, task, params, rng, stop, seed);
+}
+
+}  // namespace rebarcell::planning

@@ -1,0 +1,35 @@
+#pragma once
+// Shared set-up of the planning tests: the default cell and the reference cages placed in it,
+// built once per test binary.
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "core/formats/cell_json.h"
+#include "core/model/reference_cages.h"
+#include "core/planning/planning_scene.h"
+
+namespace rebarcell::planning::testing {
+
+inline std::shared_ptr<const kinematics::CellModel> DefaultCell() {
+  static const std::shared_ptr<const kinematics::CellModel> cell =
+      std::make_shared<const kinematics::CellModel>(
+          formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json"));
+  return cell;
+}
+
+// The reference cage `name` ("rc1" ... "rc6") in the default cell, made once.
+inline const PlanningScene& ReferenceScene(const std::string& name) {
+  static std::mutex mu;
+  static std::map<std::string, std::unique_ptr<PlanningScene>> scenes;
+  std::lock_guard<std::mutex> lock(mu);
+  auto& s = scenes[name];
+  if (!s) {
+    s = std::make_unique<PlanningScene>(
+        MakePlanningScene(DefaultCell(), model::GenerateReferenceCage(name)));
+  }
+  return *s;
+}
+
+}  // namespace rebarcell::planning::testing
