@@ -1,7 +1,9 @@
 // IFC import throughput (MB/s) and peak memory against file size: on the largest shared export
-// and on a ~50 MB file generated in memory by repeating the Tekla slab export with renumbered ids.
+// and on a ~50 MB file generated in memory by repeating the Tekla slab export with renumbered
+// (still compact) ids.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -31,7 +33,17 @@ std::string Replicate(const std::string& file, std::size_t target_bytes) {
   const std::string head = file.substr(0, d0), data = file.substr(d0, d1 - d0),
                     tail = file.substr(d1);
   const std::size_t copies = target_bytes / data.size() + 1;
-  const std::uint64_t stride = 1000000;
+  // Ids stay compact, as exporters write them: copy k adds k * (largest id + 1).
+  std::uint64_t max_id = 0;
+  for (std::size_t i = 0; i + 1 < data.size(); ++i) {
+    if (data[i] != '#' || data[i + 1] < '0' || data[i + 1] > '9') continue;
+    std::uint64_t id = 0;
+    for (std::size_t j = i + 1; j < data.size() && data[j] >= '0' && data[j] <= '9'; ++j) {
+      id = id * 10 + static_cast<std::uint64_t>(data[j] - '0');
+    }
+    max_id = std::max(max_id, id);
+  }
+  const std::uint64_t stride = max_id + 1;
   std::string out = head;
   out.reserve(target_bytes + data.size() * 2);
   for (std::size_t k = 0; k < copies; ++k) {
