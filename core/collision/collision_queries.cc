@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <tuple>
 
-#include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <fcl/broadphase/broadphase_dynamic_AABB_tree_array.h>
 #include <fcl/geometry/shape/box.h>
 #include <fcl/geometry/shape/capsule.h>
 #include <fcl/geometry/shape/sphere.h>
@@ -164,7 +164,7 @@ struct QueryContext::Impl {
   std::vector<std::shared_ptr<fcl::CollisionGeometryd>> geometries;
   std::vector<std::unique_ptr<AabbObject>> static_objects;  // fixed bodies, then bar capsules
   std::unique_ptr<AabbObject> probe;
-  std::unique_ptr<fcl::DynamicAABBTreeCollisionManagerd> manager;
+  std::unique_ptr<fcl::DynamicAABBTreeCollisionManager_Arrayd> manager;
 
   // Scratch.
   std::vector<geometry::RigidTransform> poses;
@@ -298,7 +298,8 @@ struct ProbeData {
   Run* run = nullptr;
   const fcl::CollisionObjectd* probe = nullptr;
   int num_fixed = 0;
-  enum class Source { kMoving, kHeld, kBarDistance } source = Source::kMoving;
+  enum class Source { kMoving, kHeld, kBarDistance, kAny } source = Source::kMoving;
+  bool any = false;  // kAny: set when the probe overlaps any fixed body or bar capsule
   int index = 0;
   // kBarDistance
   int bar = -1;
@@ -342,6 +343,9 @@ bool ProbeCallback(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* c
   const fcl::CollisionObjectd* other = (o1 == p->probe) ? o2 : o1;
   const int idx = static_cast<int>(reinterpret_cast<std::intptr_t>(other->getUserData()));
   switch (p->source) {
+    case ProbeData::Source::kAny:
+      p->any = true;
+      return true;
     case ProbeData::Source::kMoving:
       if (idx < p->num_fixed) {
         p->run->MovingVsFixed(p->index, idx);
@@ -471,18 +475,22 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     return;
   }
 
+  auto overlap = [pad](const Aabb& x, const Aabb& y) {
+    return x.lo.x() - pad <= y.hi.x() && y.lo.x() - pad <= x.hi.x() && x.lo.y() - pad <= y.hi.y() &&
+           y.lo.y() - pad <= x.hi.y() && x.lo.z() - pad <= y.hi.z() && y.lo.z() - pad <= x.hi.z();
+  };
   for (const auto& [i, j] : w.moving_pairs) {
     if (nm == 0) break;
     const int a = ctx.slot_of_body[i];
     const int b = ctx.slot_of_body[j];
-    if (!ctx.moving[a].aabb.Inflated(pad).Overlaps(ctx.moving[b].aabb)) continue;
+    if (!overlap(ctx.moving[a].aabb, ctx.moving[b].aabb)) continue;
     run.MovingVsMoving(a, b);
     if (run.stop) return;
   }
   for (int h = 0; h < nh; ++h) {
     const Aabb box = ctx.held[h].aabb.Inflated(pad);
     for (int k = 0; k < nm; ++k) {
-      if (!box.Overlaps(ctx.moving[k].aabb)) continue;
+      if (!overlap(box, ctx.moving[k].aabb)) continue;
       run.HeldVsMoving(h, k);
       if (run.stop) return;
     }
@@ -491,12 +499,26 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
   pd.run = &run;
   pd.probe = ctx.probe.get();
   pd.num_fixed = nf;
-  pd.source = ProbeData::Source::kMoving;
-  for (int k = 0; k < nm; ++k) {
-    pd.index = k;
-    ctx.probe->SetAabb(ctx.moving[k].aabb.Inflated(pad));
+  // Moving bodies in groups (one robot's arm and tool; its gantry): one probe with the group's
+  // AABB first, and the bodies one by one only when that probe meets anything fixed.
+  for (const std::vector<int>& group : (nm == 0 ? std::vector<std::vector<int>>{} : w.moving_groups)) {
+    Aabb u = ctx.moving[group.front()].aabb;
+    for (const int k : group) {
+      u.lo = u.lo.cwiseMin(ctx.moving[k].aabb.lo);
+      u.hi = u.hi.cwiseMax(ctx.moving[k].aabb.hi);
+    }
+    pd.source = ProbeData::Source::kAny;
+    pd.any = false;
+    ctx.probe->SetAabb(u.Inflated(pad));
     ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
-    if (run.stop) return;
+    if (!pd.any) continue;
+    pd.source = ProbeData::Source::kMoving;
+    for (const int k : group) {
+      pd.index = k;
+      ctx.probe->SetAabb(ctx.moving[k].aabb.Inflated(pad));
+      ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+      if (run.stop) return;
+    }
   }
   pd.source = ProbeData::Source::kHeld;
   for (int h = 0; h < nh; ++h) {
@@ -714,7 +736,7 @@ QueryContext::QueryContext(const CollisionWorld& world, CheckerKind kind)
   auto probe_geometry = std::make_shared<fcl::Sphered>(1e-3);
   c.geometries.push_back(probe_geometry);
   c.probe = std::make_unique<AabbObject>(probe_geometry);
-  c.manager = std::make_unique<fcl::DynamicAABBTreeCollisionManagerd>();
+  c.manager = std::make_unique<fcl::DynamicAABBTreeCollisionManager_Arrayd>();
   std::vector<fcl::CollisionObjectd*> objects;
   objects.reserve(c.static_objects.size());
   for (auto& o : c.static_objects) objects.push_back(o.get());

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <map>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -173,15 +174,23 @@ void AddBarChain(const model::Rebar& bar, int bar_index, const WorldOptions& opt
   };
   const double r = bar.diameter_m / 2.0;
   for (std::size_t i = 0; i + 1 < curve.points.size(); ++i) {
-    BarSeg s;
-    s.bar = bar_index;
-    s.p0_Rebar = curve.points[i];
-    s.p1_Rebar = curve.points[i + 1];
+    const Eigen::Vector3d& a = curve.points[i];
+    const Eigen::Vector3d& b = curve.points[i + 1];
     // A chord of a bend arc lies inside the arc by at most the chord error: widen it so the
     // chain still encloses the bar.
-    s.radius_nominal = r + (on_same_leg(s.p0_Rebar, s.p1_Rebar) ? 0.0 : options.chord_error_m);
-    s.radius = s.radius_nominal + options.bar_margin_m;
-    segs->push_back(s);
+    const double radius_nominal = r + (on_same_leg(a, b) ? 0.0 : options.chord_error_m);
+    // Long straight stretches are cut into pieces of at most max_capsule_length_m: the union of
+    // the pieces is the same capsule, but short pieces give the broadphase tight boxes.
+    const int pieces = std::max(1, static_cast<int>(std::ceil((b - a).norm() / options.max_capsule_length_m)));
+    for (int k = 0; k < pieces; ++k) {
+      BarSeg s;
+      s.bar = bar_index;
+      s.p0_Rebar = a + (b - a) * (static_cast<double>(k) / pieces);
+      s.p1_Rebar = k + 1 == pieces ? b : Eigen::Vector3d(a + (b - a) * (static_cast<double>(k + 1) / pieces));
+      s.radius_nominal = radius_nominal;
+      s.radius = radius_nominal + options.bar_margin_m;
+      segs->push_back(s);
+    }
   }
 }
 
@@ -237,6 +246,9 @@ CollisionWorld::CollisionWorld(CellCollisionGeometry cell, std::shared_ptr<const
     }
   }
   if (!(o.chord_error_m > 0.0)) throw std::invalid_argument("collision world: chord_error_m must be > 0");
+  if (!(o.max_capsule_length_m > 0.0)) {
+    throw std::invalid_argument("collision world: max_capsule_length_m must be > 0");
+  }
   w->options = options;
   w->kinematics = std::move(kinematics);
   w->X_CellCage = X_CellCage;
@@ -327,6 +339,15 @@ CollisionWorld::CollisionWorld(CellCollisionGeometry cell, std::shared_ptr<const
     } else {
       w->fixed_prims.push_back(internal::MakeCapsulePrim(b.p0, b.p1, b.radius, b.radius_nominal));
     }
+  }
+  {
+    std::map<std::pair<int, bool>, std::vector<int>> groups;
+    for (std::size_t k = 0; k < w->moving_bodies.size(); ++k) {
+      const BodyData& b = w->bodies[w->moving_bodies[k]];
+      const bool gantry = b.kind == BodyKind::kGantryBridge || b.kind == BodyKind::kGantryRam;
+      groups[{b.robot, gantry}].push_back(static_cast<int>(k));
+    }
+    for (auto& [key, slots] : groups) w->moving_groups.push_back(std::move(slots));
   }
   for (std::size_t a = 0; a < w->moving_bodies.size(); ++a) {
     for (std::size_t b = a + 1; b < w->moving_bodies.size(); ++b) {

@@ -38,6 +38,10 @@ struct WorldOptions {
   // Chord error when a centreline is sampled into capsules; capsules on a bend arc get this
   // added to their radius, so the chain encloses the bent bar.
   double chord_error_m = geometry::kDefaultChordErrorM;
+  // Straight stretches of a bar longer than this become several capsules on the same axis (the
+  // same shape, tighter broadphase boxes). Off by default: measured on rc6, 0.3 m pieces made
+  // state checks 1.5x and bar distances 1.4x slower (more probes and leaves; bench/collision.md).
+  double max_capsule_length_m = 100.0;
 };
 
 // A joint vector argument: accepts Eigen::VectorXd, kinematics::CellQ or a segment, no copy.

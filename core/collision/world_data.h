@@ -93,6 +93,8 @@ struct WorldData {
   std::vector<Prim> fixed_prims;   // parallel to fixed_bodies, in the cell
   // Pairs (i, j), i < j, of moving bodies that are checked against each other.
   std::vector<std::pair<int, int>> moving_pairs;
+  // Slots (indices into moving_bodies) grouped per robot: its gantry boxes, and the rest.
+  std::vector<std::vector<int>> moving_groups;
 
   std::vector<BarData> bars;
   std::vector<BarSeg> segs;

@@ -16,6 +16,7 @@
 #include "core/formats/cell_json.h"
 #include "core/geometry/random_generator.h"
 #include "tests/core/collision/hand_cell.h"
+#include "tests/core/collision/stand_in_cage.h"
 
 namespace rebarcell::collision {
 namespace {
@@ -29,33 +30,8 @@ const kinematics::CellModel& DefaultCell() {
   return cell;
 }
 
-// TEMPORARY stand-in until model's reference cages land: an rc6-like slab (38 A phi 10 along
-// x, 74 B phi 8 along y, 112 U-bars), same counts and extents.
-model::Cage StandInRc6() {
-  model::Cage c;
-  c.name = "rc6 stand-in";
-  int id = 1;
-  for (int layer = 0; layer < 2; ++layer) {
-    const double z = layer == 0 ? 0.005 : 0.445;
-    for (int i = 0; i < 19; ++i) {
-      c.bars.push_back(testing::StraightBar(id++, "A-" + std::to_string(i + 19 * layer), 0.010, {0.038, 0.05 + 0.094 * i, z},
-                                            {3.562, 0.05 + 0.094 * i, z}));
-    }
-    for (int i = 0; i < 37; ++i) {
-      c.bars.push_back(testing::StraightBar(id++, "B-" + std::to_string(i + 37 * layer), 0.008, {0.05 + 0.095 * i, 0.038, z + 0.014},
-                                            {0.05 + 0.095 * i, 1.762, z + 0.014}));
-    }
-  }
-  for (int i = 0; i < 112; ++i) {
-    const double y = (i % 2 == 0) ? 0.03 : 1.77;
-    const double x = 0.07 + 0.062 * (i / 2);
-    c.bars.push_back(testing::UBar(id++, "C-" + std::to_string(i), 0.008, x, x + 0.05, y, 0.47, 0.01, 0.02));
-  }
-  return c;
-}
-
 const model::Cage& Rc6() {
-  static const model::Cage cage = StandInRc6();
+  static const model::Cage cage = testing::StandInCage("rc6");  // TEMPORARY: model's rc6
   return cage;
 }
 
