@@ -1,0 +1,59 @@
+#pragma once
+// What a planning job does: the ONE place where the service calls the planner. A job worker
+// (api/job_runner.h) claims a "plan" job, loads its cage version and calls RunPlanning with a
+// stop token and a progress callback; the result is stored as an immutable plan.
+//
+// The planner (issues [P1]/[P2]) is not in this build yet, so RunPlanning reports an honest
+// failure instead of a plan. To plug it in, replace the body of RunPlanning in
+// api/planning_job.cc: parse `request.cage_document` with formats::ReadCageJson, call
+// planning::PlanCage(cell, cage, params, rng, stop, progress), write the plan document with the
+// plan JSON writer and fill PlanningResult (document, report, bars with their tie counts).
+
+#include <cstdint>
+#include <functional>
+#include <stop_token>
+#include <string>
+#include <vector>
+
+#include "storage/types.h"
+
+namespace rebarcell::api {
+
+struct PlanningRequest {
+  storage::JobId job;
+  storage::CageVersionId cage_version;
+  std::string cage_document;  // cage JSON of the version to plan
+  std::string params_json;    // the job's parameters as given to POST /cages/{id}/plans
+};
+
+// Progress as the planner reports it: bars planned of total, and the current bar.
+struct PlanningProgress {
+  std::int64_t bars_done = 0;
+  std::int64_t bars_total = 0;
+  std::string current_bar;
+};
+
+struct PlanningResult {
+  enum class Status { kSucceeded, kFailed, kCancelled };
+  Status status = Status::kFailed;
+  // kFailed: what went wrong, with what reproduces it (seed, bar id, configuration).
+  std::string error;
+  // kFailed: whether another attempt could succeed (environment trouble, not the input).
+  bool retryable = false;
+  // kSucceeded: the plan document (JSON), the planning report (JSON) and the bars it installs.
+  std::string plan_document;
+  std::string report;
+  std::vector<storage::PlannedBar> bars;
+};
+
+// The message of the failure every planning job reports while the planner is absent.
+inline constexpr const char* kPlannerUnavailable =
+    "planner not available in this build: issue [P1]/[P2]";
+
+// Runs the planner on one request. `stop` is requested when the job is cancelled or the server
+// shuts down: return kCancelled promptly. `progress` may be called from the calling thread
+// only, at most a few times per second. Thread-safe for concurrent calls on different requests.
+PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token& stop,
+                           const std::function<void(const PlanningProgress&)>& progress);
+
+}  // namespace rebarcell::api
