@@ -80,14 +80,6 @@ constexpr std::initializer_list<Role> kReaders = {Role::kViewer, Role::kEngineer
 constexpr std::initializer_list<Role> kEngineers = {Role::kEngineer};
 constexpr std::initializer_list<Role> kCells = {Role::kCell};
 
-storage::Role ToStorage(Role r) {
-  switch (r) {
-    case Role::kViewer: return storage::Role::kViewer;
-    case Role::kEngineer: return storage::Role::kEngineer;
-    case Role::kCell: return storage::Role::kCell;
-  }
-  return storage::Role::kViewer;
-}
 Role FromStorage(storage::Role r) {
   switch (r) {
     case storage::Role::kViewer: return Role::kViewer;

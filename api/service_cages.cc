@@ -5,6 +5,8 @@
 #include "api/json_codec.h"
 #include "api/service.h"
 #include "api/service_internal.h"
+#include "core/formats/problem.h"
+#include "core/model/cage.h"
 #if __has_include("core/formats/cage_json.h")
 #include "core/formats/cage_json.h"
 #define REBARCELL_HAVE_CAGE_JSON 1
@@ -84,7 +86,7 @@ json ProblemsJson(const std::vector<formats::Problem>& problems) {
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-json PoseJson(const geometry::RigidTransform& X) {
+[[maybe_unused]] json PoseJson(const geometry::RigidTransform& X) {
   const auto q = X.quaternion_wxyz();
   return json{{"xyz_m", Vec(X.translation())}, {"quat_wxyz", json::array({q[0], q[1], q[2], q[3]})}};
 }
