@@ -95,11 +95,11 @@ json Schemas() {
        {{"cage_id", {{"type", "integer"}}},
         {"cage_version", {{"type", "integer"}}},
         {"frame", {{"const", "Cage"}}},
-        {"X_CellCage", Ref("Pose")},
-        {"placement", {{"enum", {"given", "default"}}}},
-        {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"id", {{"type", "integer"}}}, {"mark", {{"type", "string"}}}, {"group", {{"type", "string"}}}, {"shape", {{"type", "string"}}}, {"diameter_m", {{"type", "number"}}}, {"length_m", {{"type", "number"}}}, {"centerline_Cage_m", {{"type", "array"}, {"items", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}}}}}}}}},
-        {"supports", {{"type", "array"}, {"items", {{"type", "object"}}}}},
-        {"cell", {{"type", "object"}}}}}};
+        {"placement", Ref("Pose")},
+        {"placement_source", {{"enum", {"given", "default"}}}},
+        {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"id", {{"type", "integer"}}}, {"mark", {{"type", "string"}}}, {"group", {{"type", "string"}}}, {"shape", {{"type", "string"}}}, {"diameter_m", {{"type", "number"}}}, {"length_m", {{"type", "number"}}}, {"centerline_m", {{"type", "array"}, {"items", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}}}}}}}}},
+        {"supports", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"name", {{"type", "string"}}}, {"pose", Ref("Pose")}, {"size_m", {{"type", "array"}, {"items", {{"type", "number"}}}}}}}}}}},
+        {"cell", {{"type", {"object", "null"}}, {"description", "the cell description (cells/default.json) when the server loaded one"}}}}}};
   s["Pose"] = {{"type", "object"},
                {"properties", {{"xyz_m", {{"type", "array"}, {"items", {{"type", "number"}}}}}, {"quat_wxyz", {{"type", "array"}, {"items", {{"type", "number"}}}}}}}};
   s["Twin"] = {{"type", "object"},
@@ -109,7 +109,7 @@ json Schemas() {
                  {"as_of_seq", {{"type", "integer"}}},
                  {"summary", {{"type", "object"}}},
                  {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"bar", {{"type", "integer"}}}, {"state", {{"enum", {"planned", "approved", "picked", "placed", "tying", "tied", "failed"}}}}, {"ties_done", {{"type", "integer"}}}, {"ties_total", {{"type", "integer"}}}, {"failure_reason", {{"type", "string"}}}}}}}}},
-                 {"current_execution", {{"type", {"object", "null"}}}}}}};
+                 {"execution", {{"type", {"object", "null"}}}}}}};
   s["Job"] = {{"type", "object"},
               {"properties",
                {{"id", {{"type", "integer"}}},
@@ -205,6 +205,14 @@ std::string OpenApiDocument() {
       "getOpenApi", "This document.", {},
       {{"200", {{"description", "OpenAPI 3.1 document."}, {"content", JsonContent({{"type", "object"}})}}}});
 
+  paths["/api/v1/session"]["get"] = Operation(
+      "getSession", "Who the token is: role, bound cell, dev-open.", {"viewer", "engineer", "cell"},
+      {{"200", {{"description", "The caller."}, {"content", JsonContent({{"type", "object"}, {"properties", {{"role", {{"enum", {"viewer", "engineer", "cell"}}}}, {"name", {{"type", "string"}}}, {"dev_open", {{"type", "boolean"}}}, {"cell_id", {{"type", {"integer", "null"}}}}}}})}}}});
+  paths["/api/v1/cells/{cell}"]["get"] = Operation(
+      "getCell", "The cell description (cells/default.json) the server loaded.", readers,
+      {{"200", {{"description", "The cell JSON document."}, {"content", JsonContent({{"type", "object"}})}}},
+       {"404", ProblemResponseObject("No cell description is loaded, or the name is not 'default'.")}},
+      json::array({{{"name", "cell"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}}}));
   paths["/api/v1/cages"]["post"] = Operation(
       "createCage", "Upload a cage (cage JSON v1 or IFC, by Content-Type); returns it with its import report.", engineers,
       {{"201", {{"description", "Stored (after commit). Location: the new cage."}, {"content", JsonContent(Ref("Cage"))}}},

@@ -102,6 +102,8 @@ std::vector<RouteSpec> Service::Routes() {
       {"GET", "/healthz", "getHealth", {}, {200, 503}, false},
       {"GET", "/metrics", "getMetrics", {}, {200}, false},
       {"GET", "/api/v1/openapi.json", "getOpenApi", {}, {200}, false},
+      {"GET", "/api/v1/session", "getSession", {Role::kViewer, Role::kEngineer, Role::kCell}, with_auth({200}), false},
+      {"GET", "/api/v1/cells/{cell}", "getCell", kReaders, with_auth({200, 404}), false},
       {"POST", "/api/v1/cages", "createCage", kEngineers, with_auth({201, 400, 413, 415, 422, 501}), true},
       {"GET", "/api/v1/cages", "listCages", kReaders, with_auth({200, 400}), false},
       {"GET", "/api/v1/cages/{cage}", "getCage", kReaders, with_auth({200, 400, 404}), false},
@@ -129,6 +131,8 @@ Service::Service(storage::Store& store, ServiceOptions options)
       {"getHealth", &Service::Healthz},
       {"getMetrics", &Service::MetricsText},
       {"getOpenApi", &Service::OpenApi},
+      {"getSession", &Service::GetSession},
+      {"getCell", &Service::GetCell},
       {"createCage", &Service::CreateCage},
       {"listCages", &Service::ListCages},
       {"getCage", &Service::GetCage},
@@ -431,6 +435,25 @@ Response Service::OpenApi(Context&) {
   r.set("Content-Type", kJsonContentType);
   r.body = kDocument;
   return r;
+}
+
+Response Service::GetSession(Context& c) {
+  json body{{"role", std::string(ToString(c.principal.role))},
+            {"name", c.principal.name},
+            {"dev_open", c.principal.dev_open},
+            {"cell_id", c.principal.cell ? json(c.principal.cell->value()) : json(nullptr)}};
+  return JsonResponse(200, body);
+}
+
+Response Service::GetCell(Context& c) {
+  const std::string& name = c.params["cell"];
+  if (name != "default" || options_.cell_document.empty()) {
+    return ProblemResponse(404, "not-found", "Not Found",
+                           options_.cell_document.empty()
+                               ? "no cell description is loaded (start the server with --cell cells/default.json)"
+                               : "only the 'default' cell description is served, not '" + name.substr(0, 64) + "'");
+  }
+  return JsonResponse(200, options_.cell_document);
 }
 
 Response Service::StreamWithoutUpgrade(Context&) {

@@ -40,6 +40,9 @@ struct ServiceOptions {
   std::size_t default_body_limit = 64 * 1024;         // bytes
   std::size_t upload_body_limit = 64 * 1024 * 1024;   // bytes (POST /api/v1/cages)
   std::chrono::milliseconds max_long_poll{60000};     // cap of next-program?wait
+  // The cell description (cells/default.json text) served at /api/v1/cells/default and inside
+  // the cage geometry; empty when none was loaded.
+  std::string cell_document;
   // Version string for /healthz.
   std::string version = "0.1.0";
 };
@@ -121,6 +124,8 @@ class Service {
   Response Healthz(Context& c);
   Response MetricsText(Context& c);
   Response OpenApi(Context& c);
+  Response GetSession(Context& c);
+  Response GetCell(Context& c);
   Response CreateCage(Context& c);
   Response ListCages(Context& c);
   Response GetCage(Context& c);

@@ -263,27 +263,27 @@ Response Service::GetCageGeometry(Context& c) {
                     {"shape", std::string(model::ToString(bar.shape))},
                     {"diameter_m", bar.diameter_m},
                     {"length_m", bar.length_m()},
-                    {"centerline_Cage_m", std::move(points)}});
+                    {"centerline_m", std::move(points)}});
   }
   json supports = json::array();
   for (const auto& s : m.supports) {
-    supports.push_back({{"name", s.name}, {"X_CageSupport", PoseJson(s.X_CageSupport)}, {"size_m", Vec(s.size_m)}});
+    supports.push_back({{"name", s.name}, {"pose", PoseJson(s.X_CageSupport)}, {"size_m", Vec(s.size_m)}});
   }
   json body{
       {"cage_id", cage->id.value()},
       {"cage_version", version},
       {"frame", "Cage"},
-      {"X_CellCage", PoseJson(X_CellCage)},
-      {"placement", given ? "given" : "default"},
+      // X_CellCage: the cage frame in the cell.
+      {"placement", PoseJson(X_CellCage)},
+      {"placement_source", given ? "given" : "default"},
       {"bars", std::move(bars)},
-      {"supports", std::move(supports)},
-      // The static geometry of the default cell (ARCHITECTURE.md §4), in the Cell frame.
-      {"cell",
-       {{"source", "default cell layout (ARCHITECTURE.md section 4)"},
-        {"build_table_top_z_m", 0.45},
-        {"gantry_travel_m", {{"x", {0.0, 5.6}}, {"y", {0.0, 3.4}}, {"z", {1.25, 2.05}}}},
-        {"fixture", {{"axis", "x"}, {"centerline_y_m", 3.05}, {"centerline_z_m", 0.95}, {"center_x_m", 2.8}}},
-        {"robots", json::array({{{"index", 1}, {"role", "place"}}, {{"index", 2}, {"role", "tie"}}, {{"index", 3}, {"role", "place"}}})}}}};
+      {"supports", std::move(supports)}};
+  // The cell's static geometry: the loaded cell description (cells/default.json), if any.
+  if (!options_.cell_document.empty() && json::accept(options_.cell_document)) {
+    body["cell"] = json::parse(options_.cell_document);
+  } else {
+    body["cell"] = nullptr;
+  }
   auto text = std::make_shared<const std::string>(body.dump());
   {
     std::lock_guard lock(cache_mutex_);
@@ -356,7 +356,7 @@ Response Service::GetTwin(Context& c) {
             {"as_of_seq", seq},
             {"summary", {{"bars", twin->bars.size()}, {"by_state", counts}, {"ties_done", ties_done}, {"ties_total", ties_total}}},
             {"bars", std::move(bars)},
-            {"current_execution", std::move(execution)}};
+            {"execution", std::move(execution)}};
   TwinCacheEntry entry;
   entry.seq = seq;
   entry.etag = "\"twin-" + std::to_string(cage->latest.id.value()) + "-" + std::to_string(seq) + "\"";

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -33,6 +34,7 @@ constexpr const char* kUsage =
     "  --port P             listen port (default 8080; 0 = any free port)\n"
     "  --port-file PATH     write the bound port to PATH once listening\n"
     "  --web DIR            dashboard files to serve (default ./web when it exists)\n"
+    "  --cell PATH          cell description to serve (default cells/default.json when it exists)\n"
     "  --workers N          planning job workers (default 2; 0 = none)\n"
     "  --io-threads N       network threads (default 2)\n"
     "  --max-connections N  open connection cap (default 1024)\n"
@@ -145,6 +147,7 @@ int main(int argc, char** argv) {
   int workers = 2;
   long rescue_ms = 5000;
   if (std::filesystem::is_directory("web")) options.web_dir = "web";
+  std::string cell_path = std::filesystem::exists("cells/default.json") ? "cells/default.json" : "";
   while (args.more()) {
     const std::string a = args.next("");
     if (a == "--db") db = args.next(a);
@@ -152,6 +155,7 @@ int main(int argc, char** argv) {
     else if (a == "--port") options.port = static_cast<std::uint16_t>(ToLong(a, args.next(a), 0, 65535));
     else if (a == "--port-file") port_file = args.next(a);
     else if (a == "--web") options.web_dir = args.next(a);
+    else if (a == "--cell") cell_path = args.next(a);
     else if (a == "--workers") workers = static_cast<int>(ToLong(a, args.next(a), 0, 256));
     else if (a == "--io-threads") options.io_threads = static_cast<int>(ToLong(a, args.next(a), 1, 64));
     else if (a == "--max-connections") options.max_connections = static_cast<std::size_t>(ToLong(a, args.next(a), 1, 1000000));
@@ -187,6 +191,14 @@ int main(int argc, char** argv) {
   }
   options.access_log = log;
 
+  if (!cell_path.empty()) {
+    std::ifstream in(cell_path, std::ios::binary);
+    if (!in) {
+      std::fprintf(stderr, "rebarcell-server: cannot read cell description %s\n", cell_path.c_str());
+      return 1;
+    }
+    service_options.cell_document.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
   auto store = OpenStore(db);
   if (auto requeued = store->RequeueRunningJobs()) {
     if (!requeued->empty()) std::fprintf(stderr, "rebarcell-server: requeued %zu job(s) left running by the previous process\n", requeued->size());
