@@ -125,14 +125,14 @@ Response Service::CreateCage(Context& c) {
 #endif
   } else {
     format = "ifc";
-#ifdef REBARCELL_HAVE_IFC
+#if defined(REBARCELL_HAVE_IFC) && defined(REBARCELL_HAVE_CAGE_JSON)
     auto imported = formats::ImportIfc(c.request.body, name ? *name : "upload.ifc");
     cage = std::move(imported.cage);
     found = std::move(imported.problems);
     ifc_report = formats::WriteIfcImportReportJson(imported.report, found);
 #else
     return ProblemResponse(501, "not-implemented", "Not Implemented",
-                           "the IFC importer is not in this build");
+                           "the IFC importer or the cage JSON writer (which stores the imported cage) is not in this build");
 #endif
   }
   if (!cage || formats::HasErrors(found)) {

@@ -275,10 +275,8 @@ class WsSession : public Session, public std::enable_shared_from_this<WsSession>
   }
 
   void CloseWith(websocket::close_code code, std::string reason) {
-    if (closing_ || dead_ || !accepted_) {
-      if (!accepted_) beast::get_lowest_layer(ws_).close();
-      return;
-    }
+    // Before the handshake completed, OnAccept sees server_->stopping and closes then.
+    if (closing_ || dead_ || !accepted_) return;
     closing_ = true;
     // A stuck peer cannot hold the session: the socket is closed if the close handshake does
     // not finish in 5 s.
@@ -397,6 +395,10 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     if (ec == http::error::header_limit) {
       return SendError(431, "the request line and header fields exceed " +
                                 std::to_string(server_->options.header_limit) + " bytes");
+    }
+    if (ec == http::error::body_limit) {
+      return SendError(413, "the request body exceeds " +
+                                std::to_string(server_->service.options().upload_body_limit) + " bytes");
     }
     if (ec) return SendError(400, "malformed HTTP request: " + ec.message());
 

@@ -57,7 +57,9 @@ TEST_F(ServerTest, EveryRouteAnswersOverTheWireWithADocumentedStatus) {
     auto r = Http(port_, route.method, target, token, route.method == "POST" ? "{}" : "");
     SCOPED_TRACE(route.method + " " + target + ": " + r.body);
     EXPECT_TRUE(std::count(route.statuses.begin(), route.statuses.end(), r.status)) << r.status;
-    if (!route.roles.empty()) EXPECT_EQ(Http(port_, route.method, target, "", "").status, 401);
+    if (!route.roles.empty()) {
+      EXPECT_EQ(Http(port_, route.method, target, "", "").status, 401);
+    }
   }
 }
 
@@ -115,7 +117,7 @@ TEST_F(ServerTest, BodyLimitsAnswer413) {
   for (int i = 0; i < 3; ++i) c.WriteRaw(size + chunk + "\r\n");
   c.WriteRaw("0\r\n\r\n");
   r = c.Read();
-  EXPECT_EQ(r.status, 413);
+  EXPECT_EQ(r.status, 413) << r.body;
 }
 
 TEST_F(ServerTest, MalformedRequestsGet400AndHugeHeaders431) {

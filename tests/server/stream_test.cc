@@ -108,7 +108,9 @@ TEST_F(StreamTest, ASlowClientIsClosedAndResumesBySeq) {
   EXPECT_EQ(slow.close_code(), 1013) << "closed as a slow consumer";
   EXPECT_FALSE(slow.timed_out());
   const std::int64_t resume = got.empty() ? start : got.back()["seq"].get<std::int64_t>();
-  if (!got.empty()) ExpectContiguous(got, start + 1);
+  if (!got.empty()) {
+    ExpectContiguous(got, start + 1);
+  }
   WsClient again(port_, "/api/v1/stream?after=" + std::to_string(resume), viewer_);
   const auto want = static_cast<std::size_t>(LastSeq() - resume);
   auto rest = again.NextN(want);
@@ -116,14 +118,26 @@ TEST_F(StreamTest, ASlowClientIsClosedAndResumesBySeq) {
   ExpectContiguous(rest, resume + 1);
 }
 
+// The status of an upgrade request (101 when accepted), read with a plain HTTP client.
+int UpgradeStatus(std::uint16_t port, const std::string& target, const std::string& token, const std::string& origin = "") {
+  testing::HttpClient c(port);
+  std::map<std::string, std::string> h = {{"Connection", "Upgrade"},
+                                          {"Upgrade", "websocket"},
+                                          {"Sec-WebSocket-Version", "13"},
+                                          {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="}};
+  if (!origin.empty()) h["Origin"] = origin;
+  return c.Send("GET", target, token, "", h).status;
+}
+
 TEST_F(StreamTest, UpgradeChecksTokenRoleAndOrigin) {
-  EXPECT_EQ(WsClient(port_, "/api/v1/stream").refused_status, 401);
-  EXPECT_EQ(WsClient(port_, "/api/v1/stream", cell1_).refused_status, 403);
-  EXPECT_EQ(WsClient(port_, "/api/v1/stream", viewer_, "http://evil.example").refused_status, 403);
-  EXPECT_EQ(WsClient(port_, "/api/v1/stream?after=x", viewer_).refused_status, 400);
-  EXPECT_EQ(WsClient(port_, "/api/v1/stream", viewer_, "http://127.0.0.1:" + std::to_string(port_)).refused_status, 0);
+  EXPECT_EQ(UpgradeStatus(port_, "/api/v1/stream", ""), 401);
+  EXPECT_EQ(UpgradeStatus(port_, "/api/v1/stream", cell1_), 403);
+  EXPECT_EQ(UpgradeStatus(port_, "/api/v1/stream", viewer_, "http://evil.example"), 403);
+  EXPECT_EQ(UpgradeStatus(port_, "/api/v1/stream?after=x", viewer_), 400);
+  EXPECT_EQ(UpgradeStatus(port_, "/api/v1/stream", viewer_, "http://127.0.0.1:" + std::to_string(port_)), 101);
+  EXPECT_EQ(UpgradeStatus(port_, "/api/v1/elsewhere", viewer_), 404);
   EXPECT_EQ(WsClient(port_, "/api/v1/stream?access_token=" + viewer_).refused_status, 0);
-  EXPECT_EQ(WsClient(port_, "/api/v1/elsewhere", viewer_).refused_status, 404);
+  EXPECT_NE(WsClient(port_, "/api/v1/stream").refused_status, 0);
   EXPECT_EQ(Http(port_, "GET", "/api/v1/stream", viewer_).status, 426);
 }
 
