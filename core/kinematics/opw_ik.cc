@@ -10,8 +10,17 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
-// Wraps to [-pi, pi).
+// Wraps to [-pi, pi). The common case (within a few turns) avoids fmod.
 double Wrap(double a) {
+  if (a >= -kPi && a < kPi) return a;
+  if (a >= kPi && a < 3.0 * kPi) {
+    const double w = a - kTwoPi;
+    return w < -kPi ? -kPi : (w >= kPi ? w - kTwoPi : w);
+  }
+  if (a < -kPi && a >= -3.0 * kPi) {
+    const double w = a + kTwoPi;
+    return w >= kPi ? w - kTwoPi : (w < -kPi ? -kPi : w);
+  }
   double w = std::fmod(a + kPi, kTwoPi);
   if (w < 0) w += kTwoPi;
   return w - kPi;
@@ -159,66 +168,91 @@ void SolveOpwIk(const OpwArm& arm, const geometry::RigidTransform& X_BaseTool0,
   };
   if (!ok_i && !ok_ii) return;  // kUnreachable
 
+  // Base solutions (joint values wrapped to [-pi, pi)), at most 8.
+  double base_q[8][6];
+  int nbase = 0;
   bool any_branch = false;
-  for (const ArmBranch& br : branches) {
+  for (int bi = 0; bi < 4; ++bi) {
+    const ArmBranch& br = branches[bi];
     if (!br.valid) continue;
     any_branch = true;
-    // Wrist: M = R_03^T R = Rz(t4) Ry(t5) Rz(t6) (ZYZ Euler angles).
-    const Eigen::Matrix3d R03 = Rz(br.t1) * Ry(br.t2 + br.t3);
-    const Eigen::Matrix3d M = R03.transpose() * R;
-    const double s5 = std::hypot(M(0, 2), M(1, 2));
+    // Wrist: M = R_03^T R = Rz(t4) Ry(t5) Rz(t6) (ZYZ Euler angles), R_03 = Rz(t1) Ry(t2 + t3).
+    const double c1 = std::cos(br.t1), s1 = std::sin(br.t1);
+    const double c23 = std::cos(br.t2 + br.t3), s23 = std::sin(br.t2 + br.t3);
+    // R_03^T = Ry(-t23) Rz(-t1).
+    Eigen::Matrix3d R03T;
+    R03T << c23 * c1, c23 * s1, -s23,  //
+        -s1, c1, 0.0,                  //
+        s23 * c1, s23 * s1, c23;
+    const Eigen::Matrix3d M = R03T * R;
+    const double s5 = std::sqrt(M(0, 2) * M(0, 2) + M(1, 2) * M(1, 2));
     const double t5 = std::atan2(s5, M(2, 2));
-    double t4_a;
-    bool singular = false;
+    double w[2][3];
     if (s5 < options.wrist_singularity_tolerance) {
-      singular = true;
-      t4_a = seed_theta[3];
+      // Wrist singularity: only t4 + t6 (t5 ~ 0) or t4 - t6 (t5 ~ pi) is defined. J4 keeps the
+      // seed's value and t6 follows exactly from the remaining rotation N = Ry(t5)^T Rz(t4)^T M.
+      result.wrist_singular = true;
+      const double t4s[2] = {seed_theta[3], seed_theta[3] + kPi};
+      const double t5s[2] = {t5, -t5};
+      for (int k = 0; k < 2; ++k) {
+        const Eigen::Matrix3d N = Ry(t5s[k]).transpose() * Rz(t4s[k]).transpose() * M;
+        w[k][0] = t4s[k];
+        w[k][1] = t5s[k];
+        w[k][2] = std::atan2(N(1, 0), N(0, 0));
+      }
     } else {
-      t4_a = std::atan2(M(1, 2), M(0, 2));
+      const double t4 = std::atan2(M(1, 2), M(0, 2));
+      const double t6 = std::atan2(M(2, 1), -M(2, 0));
+      w[0][0] = t4;
+      w[0][1] = t5;
+      w[0][2] = t6;
+      w[1][0] = t4 + kPi;
+      w[1][1] = -t5;
+      w[1][2] = t6 + kPi;
     }
-    result.wrist_singular = result.wrist_singular || singular;
-    // Two wrist flips: (t4, t5) and (t4 + pi, -t5). t6 follows exactly from the rotation that
-    // remains, so that every solution reproduces R to rounding even near the singularity.
-    const double wrist[2][2] = {{t4_a, t5}, {t4_a + kPi, -t5}};
-    for (const auto& w : wrist) {
-      const Eigen::Matrix3d N = Ry(w[1]).transpose() * Rz(w[0]).transpose() * M;
-      const double t6 = std::atan2(N(1, 0), N(0, 0));
-      const double theta[6] = {br.t1, br.t2, br.t3, w[0], w[1], t6};
-      // To joint values, each wrapped to [-pi, pi), then every +-2 pi variant within limits.
-      double cand[6][3];
-      int ncand[6];
-      bool feasible = true;
-      for (int j = 0; j < 6; ++j) {
-        const double qj = Wrap((theta[j] + p.offsets_rad[j]) * p.signs[j]);
-        ncand[j] = 0;
-        const double options_j[3] = {qj, qj - kTwoPi, qj + kTwoPi};
-        const int nopt = options.include_2pi_variants ? 3 : 1;
-        for (int m = 0; m < nopt; ++m) {
-          const double v = options_j[m];
-          if (v >= arm.lower_rad[j] && v <= arm.upper_rad[j]) cand[j][ncand[j]++] = v;
+    for (const auto& wk : w) {
+      const double theta[6] = {br.t1, br.t2, br.t3, wk[0], wk[1], wk[2]};
+      double* q = base_q[nbase];
+      for (int j = 0; j < 6; ++j) q[j] = Wrap((theta[j] + p.offsets_rad[j]) * p.signs[j]);
+      // Coinciding branches (at the elbow/shoulder boundaries) count once; compare angles
+      // modulo 2 pi.
+      bool duplicate = false;
+      for (int o = 0; o < nbase && !duplicate; ++o) {
+        bool same = true;
+        for (int j = 0; j < 6 && same; ++j) {
+          // Both in [-pi, pi): the difference modulo 2 pi is d, d - 2 pi or d + 2 pi.
+          const double d = std::abs(base_q[o][j] - q[j]);
+          same = std::min(d, kTwoPi - d) <= options.duplicate_tolerance_rad;
         }
-        if (ncand[j] == 0) {
-          feasible = false;
-          break;
-        }
+        duplicate = same;
       }
-      if (!feasible) continue;
-      int idx[6] = {0, 0, 0, 0, 0, 0};
-      for (;;) {
-        ArmQ q;
-        for (int j = 0; j < 6; ++j) q[j] = cand[j][idx[j]];
-        bool duplicate = false;
-        for (const ArmQ& other : result.solutions) {
-          if ((other - q).cwiseAbs().maxCoeff() <= options.duplicate_tolerance_rad) {
-            duplicate = true;
-            break;
-          }
-        }
-        if (!duplicate) result.solutions.push_back(q);
-        int j = 5;
-        while (j >= 0 && ++idx[j] == ncand[j]) idx[j--] = 0;
-        if (j < 0) break;
+      if (!duplicate) ++nbase;
+    }
+  }
+  // Every +-2 pi variant within the limits of each base solution (distinct by construction).
+  for (int bi = 0; bi < nbase; ++bi) {
+    double cand[6][3];
+    int ncand[6];
+    bool feasible = true;
+    for (int j = 0; j < 6 && feasible; ++j) {
+      const double qj = base_q[bi][j];
+      ncand[j] = 0;
+      const double opts[3] = {qj, qj - kTwoPi, qj + kTwoPi};
+      const int nopt = options.include_2pi_variants ? 3 : 1;
+      for (int m = 0; m < nopt; ++m) {
+        if (opts[m] >= arm.lower_rad[j] && opts[m] <= arm.upper_rad[j]) cand[j][ncand[j]++] = opts[m];
       }
+      feasible = ncand[j] > 0;
+    }
+    if (!feasible) continue;
+    int idx[6] = {0, 0, 0, 0, 0, 0};
+    for (;;) {
+      ArmQ q;
+      for (int j = 0; j < 6; ++j) q[j] = cand[j][idx[j]];
+      result.solutions.push_back(q);
+      int j = 5;
+      while (j >= 0 && ++idx[j] == ncand[j]) idx[j--] = 0;
+      if (j < 0) break;
     }
   }
   if (result.solutions.empty()) {
@@ -227,17 +261,37 @@ void SolveOpwIk(const OpwArm& arm, const geometry::RigidTransform& X_BaseTool0,
   }
   result.status = IkStatus::kSuccess;
   // Sort by distance to the seed; ties broken lexicographically so that the order is a total
-  // order (identical on every standard library).
-  std::sort(result.solutions.begin(), result.solutions.end(),
-            [&q_seed](const ArmQ& a, const ArmQ& b) {
-              const double da = (a - q_seed).squaredNorm();
-              const double db = (b - q_seed).squaredNorm();
-              if (da != db) return da < db;
-              for (int j = 0; j < 6; ++j) {
-                if (a[j] != b[j]) return a[j] < b[j];
-              }
-              return false;
-            });
+  // order (identical on every standard library). Insertion sort: at most a few dozen entries.
+  auto& sol = result.solutions;
+  const std::size_t n = sol.size();
+  double dist[128];
+  const bool small = n <= 128;
+  auto less = [&](const ArmQ& a, double da, const ArmQ& b, double db) {
+    if (da != db) return da < db;
+    for (int j = 0; j < 6; ++j) {
+      if (a[j] != b[j]) return a[j] < b[j];
+    }
+    return false;
+  };
+  if (small) {
+    for (std::size_t i = 0; i < n; ++i) dist[i] = (sol[i] - q_seed).squaredNorm();
+    for (std::size_t i = 1; i < n; ++i) {
+      const ArmQ qi = sol[i];
+      const double di = dist[i];
+      std::size_t k = i;
+      while (k > 0 && less(qi, di, sol[k - 1], dist[k - 1])) {
+        sol[k] = sol[k - 1];
+        dist[k] = dist[k - 1];
+        --k;
+      }
+      sol[k] = qi;
+      dist[k] = di;
+    }
+  } else {
+    std::sort(sol.begin(), sol.end(), [&](const ArmQ& a, const ArmQ& b) {
+      return less(a, (a - q_seed).squaredNorm(), b, (b - q_seed).squaredNorm());
+    });
+  }
 }
 
 }  // namespace rebarcell::kinematics
