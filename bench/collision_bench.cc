@@ -19,7 +19,6 @@
 #include "core/geometry/random_generator.h"
 #include "core/kinematics/opw_ik.h"
 #include "core/model/reference_cages.h"
-#include "tests/core/collision/stand_in_cage.h"
 
 namespace rc = rebarcell;
 using rc::collision::CheckerKind;
@@ -117,8 +116,7 @@ bool TryPlacing(const CollisionWorld& w, QueryContext& ctx, const rc::model::Reb
 Scenario MakeScenario(const std::string& name) {
   Scenario s;
   s.cage_name = name;
-  // TEMPORARY: model::GenerateReferenceCage(name) once the model module's cages land.
-  const rc::model::Cage cage = rc::collision::testing::StandInCage(name);
+  const rc::model::Cage cage = rc::model::GenerateReferenceCage(name);
   s.world = std::make_unique<CollisionWorld>(rc::collision::BuildCollisionWorld(Cell(), cage));
   QueryContext ctx(*s.world);
   // Longest bars first.

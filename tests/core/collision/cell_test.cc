@@ -2,6 +2,7 @@
 // bound, and exact agreement of both checkers on 10 000 seeded random states.
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <set>
 #include <string>
@@ -16,7 +17,9 @@
 #include "core/formats/cell_json.h"
 #include "core/geometry/random_generator.h"
 #include "tests/core/collision/hand_cell.h"
-#include "tests/core/collision/stand_in_cage.h"
+#include "core/collision/world_data.h"
+#include "core/geometry/segment_distance.h"
+#include "core/model/reference_cages.h"
 
 namespace rebarcell::collision {
 namespace {
@@ -31,7 +34,7 @@ const kinematics::CellModel& DefaultCell() {
 }
 
 const model::Cage& Rc6() {
-  static const model::Cage cage = testing::StandInCage("rc6");  // TEMPORARY: model's rc6
+  static const model::Cage cage = model::GenerateReferenceCage("rc6");
   return cage;
 }
 
@@ -216,6 +219,19 @@ TEST(CellTest, NeighbourDistancesMatchTheSegmentDistanceOfTheCentrelines) {
       ASSERT_NEAR(da[k].direction_Cell.norm(), 1.0, 1e-12);
       // The witness points are on the two nominal surfaces, distance_m apart along the direction.
       ASSERT_NEAR((da[k].p_bar_Cell - da[k].p_neighbour_Cell).dot(da[k].direction_Cell), da[k].distance_m, 1e-9);
+      // Against the analytic segment-segment distance of core/geometry over the two capsule chains.
+      const internal::WorldData& data = w.data();
+      const internal::BarData& bar = data.bars[b];
+      const internal::BarData& nb = data.bars[da[k].neighbour];
+      double ref = std::numeric_limits<double>::infinity();
+      for (int i = bar.first_seg; i < bar.first_seg + bar.num_segs; ++i) {
+        for (int j = nb.first_seg; j < nb.first_seg + nb.num_segs; ++j) {
+          ref = std::min(ref, geometry::SegmentSegmentDistance(X * data.segs[i].p0_Rebar, X * data.segs[i].p1_Rebar,
+                                                               data.seg_prims[j].p0, data.seg_prims[j].p1) -
+                                  data.segs[i].radius_nominal - data.segs[j].radius_nominal);
+        }
+      }
+      ASSERT_NEAR(da[k].distance_m, ref, 1e-9) << w.bar_label(b) << " vs " << w.bar_label(da[k].neighbour);
       ++compared;
     }
   }

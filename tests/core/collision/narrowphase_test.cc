@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "core/collision/narrowphase.h"
+#include "core/geometry/segment_distance.h"
 
 namespace rebarcell::collision {
 namespace {
@@ -80,6 +81,7 @@ TEST(NarrowphaseTest, SegmentSegmentMatchesReferenceWithin1e9) {
     const SegmentClosest c = ClosestSegmentSegment(a0, a1, b0, b1);
     const double ref = MinimiseConvex([&](double s) { return PointSegment(a0 + s * (a1 - a0), b0, b1); });
     ASSERT_NEAR(c.distance_m, ref, 1e-9) << "case " << i;
+    ASSERT_NEAR(c.distance_m, geometry::SegmentSegmentDistance(a0, a1, b0, b1), 1e-9) << "case " << i;
     ASSERT_NEAR((c.c_a - (a0 + c.s * (a1 - a0))).norm(), 0.0, 1e-12);
     ASSERT_NEAR((c.c_b - (b0 + c.t * (b1 - b0))).norm(), 0.0, 1e-12);
     ASSERT_NEAR((c.c_a - c.c_b).norm(), c.distance_m, 1e-15);
