@@ -37,6 +37,10 @@ foreach(i RANGE 0 ${_last} 2)
   gtest_discover_tests(test_${name} TEST_PREFIX "${name}." DISCOVERY_TIMEOUT 60
     PROPERTIES TIMEOUT 900)
 endforeach()
+# The CLI tests run build/bin/rebarcell: build it first.
+if(TARGET test_tools)
+  add_dependencies(test_tools rebarcell)
+endif()
 
 # Folders with their own CMakeLists (integration, end-to-end, fuzz) add themselves here.
 file(GLOB _extra CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)

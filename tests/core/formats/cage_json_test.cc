@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
@@ -617,6 +618,184 @@ TEST(CageJsonProblemsTest, EveryProblemIsReportedAtOnce) {
   ExpectError(r, "/bars/2/X_CageRebar/quat_wxyz");
   ExpectError(r, "/supplementary/installation_order", "misses");
   ExpectError(r, "/units/angle");
+}
+
+
+// ---- The schema and the documented example.
+
+std::string ReadSourceFile(const std::string& relative) {
+  std::ifstream in(std::string(REBARCELL_SOURCE_DIR) + "/" + relative, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A structural check against the JSON Schema (no validator package is available): follows
+// $ref, and checks type, const, enum, required, oneOf/anyOf of alternatives, properties, items
+// and additionalProperties: false. Enough to keep the schema, the writer and the doc in step.
+class StructuralChecker {
+ public:
+  explicit StructuralChecker(Json root) : root_(std::move(root)) {}
+
+  std::vector<std::string> Check(const Json& value) {
+    errors_.clear();
+    Visit(root_, value, "");
+    return errors_;
+  }
+
+ private:
+  const Json& Resolve(const Json& schema) const {
+    if (!schema.contains("$ref")) return schema;
+    const std::string ref = schema["$ref"].get<std::string>();
+    EXPECT_EQ(ref.rfind("#/$defs/", 0), 0u) << ref;
+    return Resolve(root_["$defs"][ref.substr(8)]);
+  }
+  static bool TypeMatches(const std::string& type, const Json& v) {
+    if (type == "object") return v.is_object();
+    if (type == "array") return v.is_array();
+    if (type == "string") return v.is_string();
+    if (type == "integer") return v.is_number_integer();
+    if (type == "number") return v.is_number();
+    if (type == "boolean") return v.is_boolean();
+    return false;
+  }
+  // True when `value` passes `schema` (errors go to a scratch list).
+  bool Passes(const Json& schema, const Json& value, const std::string& ptr) {
+    std::vector<std::string> saved;
+    saved.swap(errors_);
+    Visit(schema, value, ptr);
+    const bool ok = errors_.empty();
+    errors_.swap(saved);
+    return ok;
+  }
+  void Visit(const Json& schema_in, const Json& v, const std::string& ptr) {
+    const Json& schema = Resolve(schema_in);
+    if (schema.contains("type") && !TypeMatches(schema["type"].get<std::string>(), v)) {
+      errors_.push_back(ptr + ": not of type " + schema["type"].get<std::string>());
+      return;
+    }
+    if (schema.contains("const") && schema["const"] != v) errors_.push_back(ptr + ": not const");
+    if (schema.contains("enum")) {
+      const auto& e = schema["enum"];
+      if (std::find(e.begin(), e.end(), v) == e.end()) errors_.push_back(ptr + ": not in enum");
+    }
+    if (v.is_object()) {
+      for (const auto& k : schema.value("required", Json::array())) {
+        if (!v.contains(k.get<std::string>())) {
+          errors_.push_back(ptr + ": missing required key " + k.get<std::string>());
+        }
+      }
+      const Json props = schema.value("properties", Json::object());
+      for (auto it = v.begin(); it != v.end(); ++it) {
+        if (props.contains(it.key())) {
+          Visit(props[it.key()], it.value(), ptr + "/" + it.key());
+        } else if (schema.contains("additionalProperties") &&
+                   schema["additionalProperties"] == false) {
+          errors_.push_back(ptr + ": key " + it.key() + " not allowed by the schema");
+        }
+      }
+    }
+    if (v.is_array() && schema.contains("items")) {
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        Visit(schema["items"], v[i], ptr + "/" + std::to_string(i));
+      }
+    }
+    if (schema.contains("oneOf")) {
+      int passed = 0;
+      for (const auto& alt : schema["oneOf"]) passed += Passes(alt, v, ptr) ? 1 : 0;
+      if (passed != 1) {
+        errors_.push_back(ptr + ": " + std::to_string(passed) + " of the oneOf alternatives hold");
+      }
+    }
+    if (schema.contains("not") && Passes(schema["not"], v, ptr)) {
+      errors_.push_back(ptr + ": matches a 'not' schema");
+    }
+    if (schema.contains("anyOf")) {
+      bool any = false;
+      for (const auto& alt : schema["anyOf"]) any = any || Passes(alt, v, ptr);
+      if (!any) errors_.push_back(ptr + ": none of the anyOf alternatives hold");
+    }
+  }
+
+  Json root_;
+  std::vector<std::string> errors_;
+};
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& e : v) s += e + "\n";
+  return s;
+}
+
+Json Schema() {
+  const std::string text = ReadSourceFile("api/schemas/cage.schema.json");
+  EXPECT_FALSE(text.empty()) << "api/schemas/cage.schema.json not found";
+  return Json::parse(text);
+}
+
+// The JSON block that follows the <!-- cage-json-example --> marker in the format doc.
+std::string DocExample() {
+  const std::string doc = ReadSourceFile("docs/formats/cage-json.md");
+  const auto marker = doc.find("<!-- cage-json-example -->");
+  EXPECT_NE(marker, std::string::npos) << "example marker missing in docs/formats/cage-json.md";
+  const auto start = doc.find("```json\n", marker);
+  const auto end = doc.find("```", start + 8);
+  EXPECT_NE(start, std::string::npos);
+  EXPECT_NE(end, std::string::npos);
+  return doc.substr(start + 8, end - start - 8);
+}
+
+TEST(CageJsonSchemaTest, SchemaIsDraft202012WithTheTopLevelKeys) {
+  const Json schema = Schema();
+  EXPECT_EQ(schema["$schema"], "https://json-schema.org/draft/2020-12/schema");
+  for (const char* k : {"format", "version", "units", "bars"}) {
+    const auto& req = schema["required"];
+    EXPECT_NE(std::find(req.begin(), req.end(), k), req.end()) << k;
+  }
+  // Every $ref resolves.
+  std::vector<std::string> refs;
+  std::function<void(const Json&)> walk = [&](const Json& j) {
+    if (j.is_object()) {
+      if (j.contains("$ref")) refs.push_back(j["$ref"].get<std::string>());
+      for (const auto& [k, v] : j.items()) walk(v);
+    } else if (j.is_array()) {
+      for (const auto& v : j) walk(v);
+    }
+  };
+  walk(schema);
+  EXPECT_GT(refs.size(), 10u);
+  for (const auto& r : refs) {
+    ASSERT_EQ(r.rfind("#/$defs/", 0), 0u) << r;
+    EXPECT_TRUE(schema["$defs"].contains(r.substr(8))) << r;
+  }
+}
+
+TEST(CageJsonSchemaTest, DocExampleFollowsTheSchemaAndReadsWithoutProblems) {
+  const std::string example = DocExample();
+  const Json doc = Json::parse(example);
+  StructuralChecker checker(Schema());
+  EXPECT_EQ(Join(checker.Check(doc)), "");
+  const auto r = ReadCageJson(example);
+  ASSERT_TRUE(r.cage.has_value()) << Describe(r.problems);
+  EXPECT_TRUE(r.problems.empty()) << Describe(r.problems);
+  EXPECT_EQ(r.cage->bars.size(), 3u);
+  EXPECT_EQ(r.cage->supplementary->grips.size(), 4u);
+}
+
+TEST(CageJsonSchemaTest, WrittenFilesFollowTheSchemaInBothUnits) {
+  StructuralChecker checker(Schema());
+  for (LengthUnit unit : {LengthUnit::kMetre, LengthUnit::kMillimetre}) {
+    CageWriteOptions o;
+    o.length = unit;
+    EXPECT_EQ(Join(checker.Check(Json::parse(WriteCageJson(HandMadeCage(), o)))), "");
+  }
+  // And the checker does catch a file that breaks the schema.
+  Json bad = BaseDoc();
+  bad["bars"][0].erase("shape");
+  bad["bars"][1]["diameter_m"] = 0.008;  // both suffixes
+  const std::string errors = Join(checker.Check(bad));
+  EXPECT_NE(errors.find("/bars/0: missing required key shape"), std::string::npos) << errors;
+  EXPECT_NE(errors.find("/bars/1: 2 of the oneOf alternatives hold"), std::string::npos) << errors;
 }
 
 }  // namespace
