@@ -1089,7 +1089,10 @@ std::optional<model::Cage> Reader::Read(const Json& root) {
   if (const Json* v = Field(root, "version"); !v) {
     Error("/version", "missing required field 'version' (this reader reads version 1)");
   } else if (!v->is_number_integer() || v->get<std::int64_t>() != kFormatVersion) {
-    Error("/version", "unsupported version " + v->dump() + ": this reader reads version 1");
+    // Numbers are quoted as written; anything else only by its type (never dump a value that
+    // could be arbitrarily large or deep).
+    const std::string shown = v->is_number() ? v->dump() : std::string(v->type_name());
+    Error("/version", "unsupported version " + shown + ": this reader reads version 1");
   }
   ReadUnits(root);
 

@@ -604,6 +604,34 @@ TEST(CageJsonProblemsTest, PointerTokensAreEscaped) {
       << Describe(r.problems);
 }
 
+TEST(CageJsonProblemsTest, RandomlyDamagedFilesNeverCrashAndAlwaysSayWhy) {
+  constexpr std::uint64_t kSeed = 77;
+  std::mt19937_64 rng(kSeed);
+  const std::string base = BaseDoc().dump(1);
+  const std::string alphabet = "{}[],:\"0123456789.eE-+ntfalsruNI/~\\x";
+  for (int k = 0; k < 3000; ++k) {
+    std::string t = base;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t at = static_cast<std::size_t>(rng() % t.size());
+      switch (rng() % 3) {
+        case 0: t.erase(at, 1 + rng() % 8); break;
+        case 1: t.insert(at, 1, alphabet[rng() % alphabet.size()]); break;
+        default: t[at] = alphabet[rng() % alphabet.size()]; break;
+      }
+    }
+    const auto r = ReadCageJson(t);
+    if (r.cage) {
+      EXPECT_FALSE(HasErrors(r.problems)) << "seed " << kSeed << " case " << k;
+    } else {
+      ASSERT_TRUE(HasErrors(r.problems)) << "seed " << kSeed << " case " << k;
+    }
+    for (const auto& p : r.problems) {
+      EXPECT_FALSE(p.message.empty()) << "seed " << kSeed << " case " << k;
+    }
+  }
+}
+
 TEST(CageJsonProblemsTest, EveryProblemIsReportedAtOnce) {
   Json doc = BaseDoc();
   doc["bars"][0]["diameter_mm"] = -1;
