@@ -15,6 +15,7 @@
 #include <string>
 
 #include "core/geometry/rigid_transform.h"
+#include "core/model/reference_cages.h"
 
 namespace rebarcell::formats {
 namespace {
@@ -648,6 +649,29 @@ TEST(CageJsonProblemsTest, EveryProblemIsReportedAtOnce) {
   ExpectError(r, "/units/angle");
 }
 
+
+// ---- Every reference cage.
+
+TEST(CageJsonReferenceTest, EveryReferenceCageRoundTripsInBothUnitsWithoutProblems) {
+  std::vector<std::pair<std::string, std::string>> cages;
+  for (const auto& n : model::ReferenceCageNames()) cages.emplace_back(n, "");
+  cages.emplace_back("rc3", "helix");
+  ASSERT_GE(cages.size(), 7u);
+  for (const auto& [name, variant] : cages) {
+    const std::string what = name + (variant.empty() ? "" : " " + variant);
+    const model::Cage c = model::GenerateReferenceCage(name, variant);
+    for (LengthUnit unit : {LengthUnit::kMetre, LengthUnit::kMillimetre}) {
+      CageWriteOptions o;
+      o.length = unit;
+      const std::string text = WriteCageJson(c, o);
+      const auto r = ReadCageJson(text);
+      ASSERT_TRUE(r.cage.has_value()) << what << "\n" << Describe(r.problems);
+      EXPECT_TRUE(r.problems.empty()) << what << "\n" << Describe(r.problems);
+      ExpectSameCage(c, *r.cage, unit == LengthUnit::kMetre ? 0.0 : 1e-15);
+      ExpectSameText(WriteCageJson(*r.cage, o), text, what + " " + std::string(ToString(unit)));
+    }
+  }
+}
 
 // ---- The schema and the documented example.
 
