@@ -850,5 +850,14 @@ TEST(CageJsonSchemaTest, WrittenFilesFollowTheSchemaInBothUnits) {
   EXPECT_NE(errors.find("/bars/1: 2 of the oneOf alternatives hold"), std::string::npos) << errors;
 }
 
+
+TEST(CageJsonSchemaTest, WrittenReferenceCagesFollowTheSchema) {
+  StructuralChecker checker(Schema());
+  for (const auto& name : model::ReferenceCageNames()) {
+    const Json doc = Json::parse(WriteCageJson(model::GenerateReferenceCage(name)));
+    EXPECT_EQ(Join(checker.Check(doc)), "") << name;
+  }
+}
+
 }  // namespace
 }  // namespace rebarcell::formats
