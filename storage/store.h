@@ -146,8 +146,9 @@ class Store {
   // Appends an event and returns its seq. kInvalidArgument for a topic not 1..64 characters.
   virtual Result<EventSeq> AppendEvent(const std::string& topic, const std::string& entity,
                                        const std::string& payload) = 0;
-  // Events with seq > after, ascending, of the given topics (all when empty), at most `limit`
-  // (1..10000). Committed events only; seq has no gaps.
+  // Events with seq > after, ascending, of the given topics (all when empty; at most 64 topics),
+  // at most `limit` (1..10000). Committed events only; seq has no gaps. kInvalidArgument outside
+  // these bounds.
   virtual Result<std::vector<Event>> ReadEventsAfter(EventSeq after,
                                                      const std::vector<std::string>& topics,
                                                      int limit) = 0;
@@ -177,6 +178,10 @@ class Store {
   // (returns the first one); a different request_hash is kConflict.
   virtual Result<StoredResponse> SaveIdempotency(const std::string& route, const std::string& key,
                                                  const StoredResponse& response) = 0;
+
+  // Deletes the stored responses created before `before` (keys older than a client may retry
+  // with, e.g. 24 h); returns how many were deleted. Keeps the table from growing without bound.
+  virtual Result<int> PurgeIdempotencyKeys(Timestamp before) = 0;
 
   // ---- maintenance ---------------------------------------------------------------------------
   // PRAGMA quick_check; kCorrupt with SQLite's findings when it is not "ok".
