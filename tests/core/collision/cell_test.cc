@@ -2,6 +2,7 @@
 // bound, and exact agreement of both checkers on 10 000 seeded random states.
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <set>
 #include <string>
@@ -16,6 +17,9 @@
 #include "core/formats/cell_json.h"
 #include "core/geometry/random_generator.h"
 #include "tests/core/collision/hand_cell.h"
+#include "core/collision/world_data.h"
+#include "core/geometry/segment_distance.h"
+#include "core/model/reference_cages.h"
 
 namespace rebarcell::collision {
 namespace {
@@ -29,33 +33,8 @@ const kinematics::CellModel& DefaultCell() {
   return cell;
 }
 
-// TEMPORARY stand-in until model's reference cages land: an rc6-like slab (38 A phi 10 along
-// x, 74 B phi 8 along y, 112 U-bars), same counts and extents.
-model::Cage StandInRc6() {
-  model::Cage c;
-  c.name = "rc6 stand-in";
-  int id = 1;
-  for (int layer = 0; layer < 2; ++layer) {
-    const double z = layer == 0 ? 0.005 : 0.445;
-    for (int i = 0; i < 19; ++i) {
-      c.bars.push_back(testing::StraightBar(id++, "A-" + std::to_string(i + 19 * layer), 0.010, {0.038, 0.05 + 0.094 * i, z},
-                                            {3.562, 0.05 + 0.094 * i, z}));
-    }
-    for (int i = 0; i < 37; ++i) {
-      c.bars.push_back(testing::StraightBar(id++, "B-" + std::to_string(i + 37 * layer), 0.008, {0.05 + 0.095 * i, 0.038, z + 0.014},
-                                            {0.05 + 0.095 * i, 1.762, z + 0.014}));
-    }
-  }
-  for (int i = 0; i < 112; ++i) {
-    const double y = (i % 2 == 0) ? 0.03 : 1.77;
-    const double x = 0.07 + 0.062 * (i / 2);
-    c.bars.push_back(testing::UBar(id++, "C-" + std::to_string(i), 0.008, x, x + 0.05, y, 0.47, 0.01, 0.02));
-  }
-  return c;
-}
-
 const model::Cage& Rc6() {
-  static const model::Cage cage = StandInRc6();
+  static const model::Cage cage = model::GenerateReferenceCage("rc6");
   return cage;
 }
 
@@ -240,6 +219,19 @@ TEST(CellTest, NeighbourDistancesMatchTheSegmentDistanceOfTheCentrelines) {
       ASSERT_NEAR(da[k].direction_Cell.norm(), 1.0, 1e-12);
       // The witness points are on the two nominal surfaces, distance_m apart along the direction.
       ASSERT_NEAR((da[k].p_bar_Cell - da[k].p_neighbour_Cell).dot(da[k].direction_Cell), da[k].distance_m, 1e-9);
+      // Against the analytic segment-segment distance of core/geometry over the two capsule chains.
+      const internal::WorldData& data = w.data();
+      const internal::BarData& bar = data.bars[b];
+      const internal::BarData& nb = data.bars[da[k].neighbour];
+      double ref = std::numeric_limits<double>::infinity();
+      for (int i = bar.first_seg; i < bar.first_seg + bar.num_segs; ++i) {
+        for (int j = nb.first_seg; j < nb.first_seg + nb.num_segs; ++j) {
+          ref = std::min(ref, geometry::SegmentSegmentDistance(X * data.segs[i].p0_Rebar, X * data.segs[i].p1_Rebar,
+                                                               data.seg_prims[j].p0, data.seg_prims[j].p1) -
+                                  data.segs[i].radius_nominal - data.segs[j].radius_nominal);
+        }
+      }
+      ASSERT_NEAR(da[k].distance_m, ref, 1e-9) << w.bar_label(b) << " vs " << w.bar_label(da[k].neighbour);
       ++compared;
     }
   }
