@@ -7,14 +7,10 @@
 #include "api/service_internal.h"
 #include "core/formats/problem.h"
 #include "core/model/cage.h"
-#if __has_include("core/formats/cage_json.h")
 #include "core/formats/cage_json.h"
-#define REBARCELL_HAVE_CAGE_JSON 1
-#endif
-#if __has_include("core/formats/ifc_import.h")
+#include "core/formats/cell_json.h"
 #include "core/formats/ifc_import.h"
-#define REBARCELL_HAVE_IFC 1
-#endif
+#include "core/kinematics/cell_model.h"
 
 namespace rebarcell::api {
 
@@ -115,25 +111,15 @@ Response Service::CreateCage(Context& c) {
   std::string ifc_report;
   if (IsCageJsonType(type)) {
     format = "cage-json";
-#ifdef REBARCELL_HAVE_CAGE_JSON
     auto read = formats::ReadCageJson(c.request.body);
     cage = std::move(read.cage);
     found = std::move(read.problems);
-#else
-    return ProblemResponse(501, "not-implemented", "Not Implemented",
-                           "the cage JSON reader is not in this build");
-#endif
   } else {
     format = "ifc";
-#if defined(REBARCELL_HAVE_IFC) && defined(REBARCELL_HAVE_CAGE_JSON)
     auto imported = formats::ImportIfc(c.request.body, name ? *name : "upload.ifc");
     cage = std::move(imported.cage);
     found = std::move(imported.problems);
     ifc_report = formats::WriteIfcImportReportJson(imported.report, found);
-#else
-    return ProblemResponse(501, "not-implemented", "Not Implemented",
-                           "the IFC importer or the cage JSON writer (which stores the imported cage) is not in this build");
-#endif
   }
   if (!cage || formats::HasErrors(found)) {
     return ProblemResponse(422, "invalid-cage", "Unprocessable Content",
@@ -144,9 +130,7 @@ Response Service::CreateCage(Context& c) {
   storage::NewCageVersion version;
   version.media_type = type;
   version.original = c.request.body;
-#ifdef REBARCELL_HAVE_CAGE_JSON
   version.cage_document = formats::WriteCageJson(*cage);
-#endif
   version.bar_count = static_cast<int>(cage->bars.size());
   version.import_report = json{{"format", format},
                                {"bars", cage->bars.size()},
@@ -238,9 +222,6 @@ Response Service::GetCageGeometry(Context& c) {
   }
   auto content = store_.GetCageContent(cage->latest.id);
   if (!content) return StoreProblem(content.error());
-#ifndef REBARCELL_HAVE_CAGE_JSON
-  return ProblemResponse(501, "not-implemented", "Not Implemented", "the cage JSON reader is not in this build");
-#else
   auto read = formats::ReadCageJson(content->cage_document);
   if (!read.cage) {
     return ProblemResponse(422, "invalid-cage", "Unprocessable Content",
@@ -249,10 +230,21 @@ Response Service::GetCageGeometry(Context& c) {
                            ToFieldProblems(read.problems));
   }
   const model::Cage& m = *read.cage;
-  // Default pose of the cage frame in the cell (ARCHITECTURE.md §4) when the cage has none.
+  // The cage's own pose in the cell, else the default placement on the build table
+  // (ARCHITECTURE.md §3: lowest bar a spacer height above the table, centred, longest extent
+  // along x), from the loaded cell description. A BIM export is in site coordinates, so a fixed
+  // offset would put it kilometres away.
   const bool given = m.X_CellCage.has_value();
-  const geometry::RigidTransform X_CellCage =
-      given ? *m.X_CellCage : geometry::RigidTransform(Eigen::Vector3d(1.0, 0.8, 0.45));
+  geometry::RigidTransform X_CellCage;
+  std::string placement_source = "given";
+  if (given) {
+    X_CellCage = *m.X_CellCage;
+  } else if (auto cell = formats::ReadCellJson(options_.cell_document); cell.cell && !m.bars.empty()) {
+    X_CellCage = kinematics::DefaultCagePlacement(kinematics::CellModel(*cell.cell), m);
+    placement_source = "default";
+  } else {
+    placement_source = "none";
+  }
   json bars = json::array();
   for (const auto& bar : m.bars) {
     json points = json::array();
@@ -275,7 +267,7 @@ Response Service::GetCageGeometry(Context& c) {
       {"frame", "Cage"},
       // X_CellCage: the cage frame in the cell.
       {"placement", PoseJson(X_CellCage)},
-      {"placement_source", given ? "given" : "default"},
+      {"placement_source", placement_source},
       {"bars", std::move(bars)},
       {"supports", std::move(supports)}};
   // The cell's static geometry: the loaded cell description (cells/default.json), if any.
@@ -291,7 +283,6 @@ Response Service::GetCageGeometry(Context& c) {
     geometry_cache_[version] = text;
   }
   return JsonResponse(200, *text);
-#endif
 }
 
 Response Service::GetTwin(Context& c) {

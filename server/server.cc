@@ -467,7 +467,9 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     }
     const auto& root = server_->options.web_dir;
     if (root.empty()) return api::Service::Problem(404, "no dashboard is served (--web not given)");
-    const auto file = ResolveStaticPath(root, path);
+    const auto mapped = DashboardFilePath(path);
+    if (!mapped) return api::Service::Problem(404, "no such file");
+    const auto file = ResolveStaticPath(root, *mapped);
     if (!file) return api::Service::Problem(404, "no such file");
     std::ifstream in(*file, std::ios::binary);
     if (!in) return api::Service::Problem(404, "no such file");

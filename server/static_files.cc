@@ -39,6 +39,18 @@ std::optional<std::filesystem::path> ResolveStaticPath(const std::filesystem::pa
   return resolved;
 }
 
+std::optional<std::string> DashboardFilePath(std::string_view path) {
+  constexpr std::string_view kVendorThree = "/vendor/three/";
+  if (path.starts_with(kVendorThree)) {
+    return "/node_modules/three/" + std::string(path.substr(kVendorThree.size()));
+  }
+  for (std::string_view hidden : {"/node_modules/", "/tests/"}) {
+    if (path.starts_with(hidden)) return std::nullopt;
+  }
+  if (path == "/package.json" || path == "/package-lock.json") return std::nullopt;
+  return std::string(path);
+}
+
 std::string_view MimeTypeFor(const std::filesystem::path& file) {
   std::string ext = file.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),

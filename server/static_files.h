@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <string_view>
 
 namespace rebarcell::server {
@@ -17,5 +18,10 @@ std::optional<std::filesystem::path> ResolveStaticPath(const std::filesystem::pa
 // Content-Type for a file name by its extension ("text/html; charset=utf-8", ...);
 // "application/octet-stream" for unknown extensions.
 std::string_view MimeTypeFor(const std::filesystem::path& file);
+
+// Maps a dashboard URL path to a path under the web root: /vendor/three/... is served from
+// node_modules/three/... (installed by `./run setup` with npm ci); node_modules/, tests/ and the
+// npm manifests themselves are not served. nullopt for paths that are not served.
+std::optional<std::string> DashboardFilePath(std::string_view path);
 
 }  // namespace rebarcell::server

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/formats/cage_json.h"
+#include "core/formats/ifc_import.h"
 
 namespace rebarcell::cli {
 namespace {
@@ -47,12 +48,9 @@ LoadedCage LoadCageFile(const std::string& path) {
   LoadedCage out;
   if (EndsWithIgnoringCase(path, ".ifc")) {
     out.format = "ifc";
-    // IFC import (issue [IO]) plugs in here: call the IFC importer on `path` and move its cage
-    // and problems into `out`, e.g.
-    //   auto r = formats::ImportIfcFile(path);  out.cage = ...;  out.problems = ...;
-    out.problems.push_back({formats::Severity::kError, "",
-                            "'" + path + "': IFC files are not supported by this build yet "
-                            "(issue [IO]); import it to cage JSON first"});
+    auto imported = formats::ImportIfcFile(path);
+    out.cage = std::move(imported.cage);
+    out.problems = std::move(imported.problems);
     return out;
   }
   std::string error;

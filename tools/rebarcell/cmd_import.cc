@@ -10,10 +10,7 @@
 #include "core/formats/ifc_import.h"
 #include "tools/rebarcell/commands.h"
 
-#if __has_include("core/formats/cage_json.h")
 #include "core/formats/cage_json.h"
-#define REBARCELL_HAVE_CAGE_JSON 1
-#endif
 
 namespace rebarcell::cli {
 namespace {
@@ -72,12 +69,6 @@ int RunImport(const Args& args) {
     std::fputs(kImportUsage, stderr);
     return 2;
   }
-#ifndef REBARCELL_HAVE_CAGE_JSON
-  (void)options;
-  (void)report_path;
-  std::fprintf(stderr, "rebarcell import: this build has no cage JSON writer (core/formats/cage_json.h)\n");
-  return 2;
-#else
   const formats::IfcImportResult r = formats::ImportIfcFile(input, options);
   const auto& rep = r.report;
   std::printf("%s: %s, exporter %s, length unit %s (%g m), angle unit %s\n", input.c_str(),
@@ -106,7 +97,6 @@ int RunImport(const Args& args) {
   }
   std::printf("  wrote %s\n", output.c_str());
   return 0;
-#endif
 }
 
 }  // namespace rebarcell::cli

@@ -26,6 +26,11 @@ constexpr const char* kKinUsage =
     "fk prints the tool0 (flange) pose in the arm's base frame: {\"xyz_m\":[..],\"quat_wxyz\":[..]}.\n"
     "ik prints every solution within the joint limits, closest to the seed first (radians):\n"
     "{\"status\":\"...\",\"solutions\":[[q1,...,q6],...]}; exit 1 when there is none.\n"
+    "       rebarcell kin frames --q27 v1,...,v27 [--cell FILE]\n"
+    "frames prints every frame (bridge, gantry, base, link_1..link_6, tool0, tcp) of the three\n"
+    "robots in the cell frame for a whole cell state (CellModel joint order, metres and radians),\n"
+    "as 4x4 row-major matrices: {\"robots\":[{\"base\":[16 numbers],...},...]}. The dashboard's\n"
+    "JavaScript kinematics is tested against it.\n"
     "The cell defaults to $REBARCELL_CELL, else cells/default.json of the source tree.\n";
 
 int Usage(const std::string& why) {
@@ -56,12 +61,52 @@ nlohmann::json Array(const double* v, int n) {
 
 }  // namespace
 
+// rebarcell kin frames --q27 ...: every frame of every robot for one cell state.
+int RunKinFrames(const Args& args) {
+  std::optional<std::string> q_text, cell_path;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    if (i + 1 >= args.size()) return Usage("option " + args[i] + " needs a value");
+    if (args[i] == "--q27") q_text = args[++i];
+    else if (args[i] == "--cell") cell_path = args[++i];
+    else return Usage("unknown option '" + args[i] + "'");
+  }
+  if (!q_text) return Usage("frames needs --q27 v1,...,v27");
+  const auto q = ParseList(*q_text, kinematics::kCellDof);
+  if (!q) return Usage("--q27 needs 27 comma-separated finite numbers, got '" + *q_text + "'");
+  if (!cell_path) {
+    if (const char* env = std::getenv("REBARCELL_CELL")) cell_path = env;
+    else cell_path = std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json";
+  }
+  const kinematics::CellModel cell = formats::LoadCellModel(*cell_path);
+  kinematics::CellQ q_cell;
+  for (int i = 0; i < kinematics::kCellDof; ++i) q_cell[i] = (*q)[static_cast<std::size_t>(i)];
+  const auto frames = cell.ComputeFrames(q_cell);
+  nlohmann::json robots = nlohmann::json::array();
+  for (const auto& rf : frames) {
+    nlohmann::json one = nlohmann::json::object();
+    for (int f = 0; f < kinematics::kNumFrames; ++f) {
+      const auto& X = rf.X_Cell[static_cast<std::size_t>(f)];
+      nlohmann::json m = nlohmann::json::array();
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) m.push_back(X.rotation()(r, c));
+        m.push_back(X.translation()[r]);
+      }
+      for (double v : {0.0, 0.0, 0.0, 1.0}) m.push_back(v);
+      one[kinematics::ToString(static_cast<kinematics::Frame>(f))] = std::move(m);
+    }
+    robots.push_back(std::move(one));
+  }
+  std::printf("%s\n", nlohmann::json{{"robots", robots}}.dump().c_str());
+  return 0;
+}
+
 int RunKin(const Args& args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::fputs(kKinUsage, args.empty() ? stderr : stdout);
     return args.empty() ? 2 : 0;
   }
   const std::string sub = args[0];
+  if (sub == "frames") return RunKinFrames(args);
   if (sub != "fk" && sub != "ik") return Usage("unknown subcommand '" + sub + "'");
   std::optional<std::string> q_text, xyz_text, quat_text, seed_text, cell_path;
   bool deg = false;
