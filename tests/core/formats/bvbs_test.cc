@@ -153,7 +153,7 @@ TEST(WriteBvbs, NonPlanarBarIsBf3d) {
   const Parsed p = Parse(Lines(WriteBvbs(cage, {}))[0]);
   EXPECT_EQ(p.group, "BF3D");
   ASSERT_EQ(p.geometry.size(), 9u);
-  EXPECT_EQ(p.geometry[0], (std::pair<char, std::string>{'x', "300"}));  // sharp: + 0 at the end
+  EXPECT_EQ(p.geometry[0], (std::pair<char, std::string>{'x', "306"}));  // sharp 90 deg: + d/2 at the bend end
   EXPECT_EQ(p.computed_checksum, p.printed_checksum);
 }
 
