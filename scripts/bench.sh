@@ -22,7 +22,9 @@ for n in "${names[@]}"; do
   echo "bench: $n"
   log="$BUILD/bench-out/$n.txt"
   # Google Benchmark programs accept --benchmark_* flags; custom bench programs ignore them.
-  "$bin" > "$log" 2>&1 || { echo "bench: $n failed, see $log" >&2; cat "$log" >&2; exit 1; }
+  # Colour codes are stripped so that the pasted output reads as plain text.
+  "$bin" 2>&1 | sed -e "s/\x1b\[[0-9;]*m//g" > "$log"
+  [[ ${PIPESTATUS[0]} -eq 0 ]] || { echo "bench: $n failed, see $log" >&2; cat "$log" >&2; exit 1; }
   {
     echo "## $n"
     echo
