@@ -36,8 +36,14 @@ TEST_F(ServerTest, OperationalRoutes) {
   r = Http(port_, "GET", "/api/v1/openapi.json");
   ASSERT_EQ(r.status, 200);
   EXPECT_EQ(r.Json()["openapi"], "3.1.0");
-  r = Http(port_, "GET", "/metrics");
-  ASSERT_EQ(r.status, 200);
+  // A request is counted once its response has been written, which can be a moment after the
+  // client has read it: poll /metrics briefly (bounded) until the previous requests show.
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    r = Http(port_, "GET", "/metrics");
+    ASSERT_EQ(r.status, 200);
+    if (r.body.find("rebarcell_http_request_duration_seconds_bucket{route=\"getOpenApi\"") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   EXPECT_EQ(r.Header("Content-Type"), "text/plain; version=0.0.4; charset=utf-8");
   EXPECT_NE(r.body.find("rebarcell_http_requests_total{route=\"getHealth\",status=\"200\"} 1"), std::string::npos) << r.body;
   EXPECT_NE(r.body.find("rebarcell_http_request_duration_seconds_bucket{route=\"getOpenApi\""), std::string::npos);
