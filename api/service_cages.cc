@@ -18,11 +18,6 @@ using namespace internal;
 
 namespace {
 
-json ParsedOrString(const std::string& text) {
-  if (!text.empty() && json::accept(text)) return json::parse(text);
-  return text;
-}
-
 json VersionJson(const storage::CageVersion& v) {
   return json{{"id", v.id.value()},
               {"version", v.version},

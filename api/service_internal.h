@@ -52,5 +52,11 @@ std::optional<std::int64_t> ParseId(const std::string& text, const std::string& 
 Response ValidationProblem(const std::vector<FieldProblem>& problems,
                            const std::string& detail = "the request has invalid parameters");
 
+// A stored text column as JSON when it parses, else as a JSON string.
+inline json ParsedOrString(const std::string& text) {
+  if (!text.empty() && json::accept(text)) return json::parse(text);
+  return text;
+}
+
 }  // namespace internal
 }  // namespace rebarcell::api

@@ -12,11 +12,6 @@ using namespace internal;
 
 namespace {
 
-json ParsedOrString(const std::string& text) {
-  if (!text.empty() && json::accept(text)) return json::parse(text);
-  return text;
-}
-
 json OptTime(const std::optional<storage::Timestamp>& t) { return t ? json(FormatTime(*t)) : json(nullptr); }
 
 json JobJson(const storage::Job& j) {
