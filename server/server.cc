@@ -3,6 +3,8 @@
 // (the socket's executor is a strand made at accept); one write at a time per session.
 #include "server/server.h"
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -522,6 +524,7 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
 
   void SendError(int status, const std::string& detail) {
     keep_alive_ = false;  // the rest of the request is not read
+    linger_ = true;       // ... so drain it before closing (see LingeringClose)
     if (parser_) {
       method_ = std::string(parser_->get().method_string());
       target_ = std::string(parser_->get().target());
@@ -604,8 +607,36 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   void Close() {
     beast::error_code ec;
     stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (linger_ && !ec && !shutdown_) return LingeringClose();
     stream_.close();
   }
+
+  // After an error answered before the request was read to its end (413, 431, 400), the client
+  // may still be sending. Closing now would make the kernel answer its data with a reset, which
+  // can destroy the error response in the client's receive buffer before the client reads it.
+  // So, like nginx's lingering close, read and discard what still arrives, for a bounded time
+  // and amount, until the client closes its side.
+  void LingeringClose() {
+    linger_ = false;
+    state_ = State::kIdle;  // a server shutdown ends the drain at once
+    linger_deadline_ = Clock::now() + kLingerTime;
+    DrainSome();
+  }
+
+  void DrainSome() {
+    const auto now = Clock::now();
+    if (now >= linger_deadline_ || drained_ > kLingerBytes) return stream_.close();
+    stream_.expires_after(std::min<Clock::duration>(linger_deadline_ - now, kLingerIdle));
+    stream_.async_read_some(net::buffer(drain_buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      self->drained_ += n;
+      if (ec) return self->stream_.close();
+      self->DrainSome();
+    });
+  }
+
+  static constexpr std::chrono::seconds kLingerTime{5};
+  static constexpr std::chrono::seconds kLingerIdle{2};
+  static constexpr std::size_t kLingerBytes = 64u << 20;
 
   beast::tcp_stream stream_;
   std::shared_ptr<Server::Impl> server_;
@@ -624,6 +655,10 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   bool keep_alive_ = true;
   bool shutdown_ = false;
   bool handed_over_ = false;
+  bool linger_ = false;
+  Clock::time_point linger_deadline_{};
+  std::size_t drained_ = 0;
+  std::array<char, 16384> drain_buffer_{};
 };
 
 }  // namespace

@@ -69,11 +69,14 @@ class HttpClient {
  public:
   explicit HttpClient(std::uint16_t port) : port_(port), stream_(ioc_) { Connect(); }
 
+  // A refused connection (the crash test kills the server while threads are sending) is
+  // reported as status -1 by Send, not thrown: a throw inside a test thread would abort.
   void Connect() {
-    tcp::resolver resolver(ioc_);
     stream_.expires_after(std::chrono::seconds(10));
-    stream_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port_));
+    connect_error_ = {};
+    stream_.socket().connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port_), connect_error_);
   }
+  bool connected() const { return !connect_error_; }
 
   HttpResult Send(const std::string& method, const std::string& target, const std::string& token = "",
                   const std::string& body = "", std::map<std::string, std::string> headers = {}) {
@@ -92,6 +95,11 @@ class HttpClient {
 
   HttpResult Exchange(http::request<http::string_body>& req) {
     HttpResult out;
+    if (connect_error_) {
+      out.status = -1;
+      out.closed = true;
+      return out;
+    }
     beast::error_code ec;
     beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(30));
     http::write(stream_.socket(), req, ec);
@@ -148,6 +156,7 @@ class HttpClient {
   net::io_context ioc_;
   beast::tcp_stream stream_;
   beast::flat_buffer buffer_;
+  beast::error_code connect_error_;
 };
 
 // One request on a fresh connection.
