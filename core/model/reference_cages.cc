@@ -220,6 +220,41 @@ CurvePoint AtFraction(const geometry::SampledCurve& c, double f) {
   return cp;
 }
 
+// Gripper clearance along the bar from a crossing (arc length): half the finger width along the
+// bar (10 mm), the crossing bar's radius (up to 6 mm), the collision margin and some room.
+constexpr double kGripCrossingClearanceM = 0.035;
+constexpr double kGripMaxShiftM = 0.08;
+
+// The grip point slid along the bar (at most kGripMaxShiftM, on the same straight stretch) to the
+// nearest place at least kGripCrossingClearanceM from every crossing; where no such place
+// exists, the place with the largest clearance.
+CurvePoint ClearOfCrossings(const geometry::SampledCurve& c, const CurvePoint& cp,
+                            const std::vector<double>& crossing_s) {
+  auto clearance = [&](double s) {
+    double d = 1e9;
+    for (double x : crossing_s) d = std::min(d, std::abs(s - x));
+    return d;
+  };
+  if (clearance(cp.s) >= kGripCrossingClearanceM) return cp;
+  const double step = 0.0025;
+  CurvePoint best = cp;
+  double best_clear = clearance(cp.s);
+  for (int k = 1; k * step <= kGripMaxShiftM + 1e-12; ++k) {
+    for (double sign : {1.0, -1.0}) {
+      const double s = cp.s + sign * k * step;
+      if (s < 0.03 || s > c.length() - 0.03) continue;
+      if (c.TangentAt(s).dot(cp.tangent) < std::cos(1e-3)) continue;  // left the straight stretch
+      const double cl = clearance(s);
+      if (cl >= kGripCrossingClearanceM) return CurvePoint{s, c.PointAt(s), c.TangentAt(s)};
+      if (cl > best_clear + 1e-9) {
+        best_clear = cl;
+        best = CurvePoint{s, c.PointAt(s), c.TangentAt(s)};
+      }
+    }
+  }
+  return best;
+}
+
 // Frame with z as close to `z_hint` as possible while perpendicular to `x`.
 RigidTransform FrameAt(const Vector3d& p, const Vector3d& x_dir, const Vector3d& z_hint) {
   const Vector3d x = x_dir.normalized();
@@ -307,12 +342,19 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
   curves.reserve(n);
   for (const auto& bar : cage.bars) curves.push_back(bar.SampledCenterline_Cage());
   std::vector<std::vector<Vector3d>> grip_points(n);
+  // Where each bar crosses another (arc length along it): the gripper's fingers must keep clear.
+  std::vector<std::vector<double>> crossing_s(n);
+  for (const Crossing& c : crossings) {
+    crossing_s[static_cast<std::size_t>(c.bar_a.value())].push_back(c.s_a_m);
+    crossing_s[static_cast<std::size_t>(c.bar_b.value())].push_back(c.s_b_m);
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const auto& specs = info[i].grips;
     for (std::size_t k = 0; k < specs.size(); ++k) {
       const GripSpec& g = specs[k];
-      const CurvePoint cp =
+      const CurvePoint cp0 =
           g.fraction >= 0.0 ? AtFraction(curves[i], g.fraction) : NearestOnCurve(curves[i], g.p_Cage);
+      const CurvePoint cp = ClearOfCrossings(curves[i], cp0, crossing_s[i]);
       Vector3d z_hint = g.z_hint;
       if (g.radial) {
         Vector3d radial = cp.p - g.p_Cage;
@@ -352,24 +394,64 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t b = order[k];
     std::vector<Draft>& drafts = per_bar[b];
-    // Ties away from the grippers first, along the bar; then those near a gripper, each after
-    // that gripper let go.
-    auto near_robot = [&](const Draft& d) -> int {
+    // Tie order and releases (the cell's gantries share the x rails, so the tying robot works
+    // between the two placing robots while both hold the bar):
+    //   phase 0: ties between the grips, clear of both grippers, both robots holding;
+    //   phase 1: robot 1 lets go and leaves; the ties on its side (x below the grip of robot 1
+    //            plus the gripper clearance), from the grip outwards;
+    //   phase 2: robot 3 lets go and leaves; the ties on its side, from the grip outwards.
+    // A bar whose grips are at nearly the same x (a link across the cage) has no sides: only
+    // the ties near a gripper wait for its release. When fewer than two ties would be made
+    // before the first release, the ones closest to the middle move into phase 0 (the bar must
+    // hold by two ties before a robot lets go; the planner reports a tie it cannot reach).
+    const auto& gp = grip_points[b];
+    const bool sided = gp.size() == 2 && gp[1].x() - gp[0].x() > 2.0 * kReleaseDistanceM;
+    auto phase_of = [&](const Draft& d) -> int {
       const Vector3d& p = crossings[d.crossing].p_Cage;
-      for (std::size_t g = 0; g < grip_points[b].size(); ++g) {
-        if ((p - grip_points[b][g]).norm() < kReleaseDistanceM) return g == 0 ? 0 : 2;
+      if (sided) {
+        if (p.x() < gp[0].x() + kReleaseDistanceM) return 1;
+        if (p.x() > gp[1].x() - kReleaseDistanceM) return 2;
+        return 0;
       }
-      return -1;
+      for (std::size_t g = 0; g < gp.size(); ++g) {
+        if ((p - gp[g]).norm() < kReleaseDistanceM) return g == 0 ? 1 : 2;
+      }
+      return 0;
     };
-    std::stable_sort(drafts.begin(), drafts.end(), [&](const Draft& x, const Draft& y) {
-      const bool nx = near_robot(x) >= 0, ny = near_robot(y) >= 0;
-      if (nx != ny) return !nx;
-      return x.s_b < y.s_b;
+    // Distance from the middle of the grips along x (sided) or along the bar.
+    const double x_mid = gp.size() == 2 ? 0.5 * (gp[0].x() + gp[1].x()) : 0.0;
+    auto from_middle = [&](const Draft& d) {
+      return sided ? std::abs(crossings[d.crossing].p_Cage.x() - x_mid) : d.s_b;
+    };
+    std::vector<int> phase(drafts.size());
+    for (std::size_t i = 0; i < drafts.size(); ++i) phase[i] = phase_of(drafts[i]);
+    int in_phase0 = static_cast<int>(std::count(phase.begin(), phase.end(), 0));
+    while (in_phase0 < 2 && in_phase0 < static_cast<int>(drafts.size())) {
+      std::size_t best = drafts.size();
+      for (std::size_t i = 0; i < drafts.size(); ++i) {
+        if (phase[i] != 0 && (best == drafts.size() || from_middle(drafts[i]) < from_middle(drafts[best]))) best = i;
+      }
+      phase[best] = 0;
+      ++in_phase0;
+    }
+    std::vector<std::size_t> idx(drafts.size());
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::stable_sort(idx.begin(), idx.end(), [&](std::size_t x, std::size_t y) {
+      if (phase[x] != phase[y]) return phase[x] < phase[y];
+      return from_middle(drafts[x]) < from_middle(drafts[y]);
     });
+    std::vector<Draft> sorted;
+    std::vector<int> sorted_phase;
+    for (std::size_t i : idx) {
+      sorted.push_back(drafts[i]);
+      sorted_phase.push_back(phase[i]);
+    }
+    drafts = std::move(sorted);
     TieInstruction instr;
     instr.bar = cage.bars[b].id;
     bool released[3] = {false, false, false};
-    for (const Draft& d : drafts) {
+    for (std::size_t di = 0; di < drafts.size(); ++di) {
+      const Draft& d = drafts[di];
       const Crossing& c = crossings[d.crossing];
       TiePoint tie;
       tie.id = TieId(next_tie++);
@@ -393,7 +475,7 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
         approach = -approach;
       }
       tie.X_CageTie = FrameAt(c.p_Cage, dir_a, approach);
-      const int robot = near_robot(d);
+      const int robot = sorted_phase[di] == 1 ? 0 : sorted_phase[di] == 2 ? 2 : -1;
       if (robot >= 0 && !released[robot]) {
         instr.releases.push_back({tie.id, robot});
         released[robot] = true;
@@ -718,7 +800,12 @@ Cage GenerateRc4(const Rc4Params& p) {
   auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& outward) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
     const Vector3d top_mid = wt + leg.normalized() * (rU + 0.5 * (leg.norm() - rU));
-    bi.grips = {GripSpec{-1, top_mid, -kZ, false}, GripSpec{-1, 0.5 * (wb + wt), -outward, false}};
+    // Both grips on the web, from outside the face, a quarter of the web from its middle: the
+    // legs lie a clear gap beside the bars they close and under the crossing layer, so no
+    // parallel jaw fits around them.
+    (void)top_mid;
+    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), -outward, false},
+                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), -outward, false}};
     B.Add("C", ShapeKind::kU, dU, UBar(wb, wt, leg), rU, bi);
   };
   const double leg_len = p.u_leg_m - dU / 2;
@@ -917,7 +1004,12 @@ Cage GenerateRc6(const Rc6Params& p) {
   auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& outward) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
     const Vector3d top_mid = wt + leg.normalized() * (rC + 0.5 * (leg.norm() - rC));
-    bi.grips = {GripSpec{-1, top_mid, -kZ, false}, GripSpec{-1, 0.5 * (wb + wt), -outward, false}};
+    // Both grips on the web, from outside the face, a quarter of the web from its middle: the
+    // legs lie a clear gap beside the bars they close and under the crossing layer, so no
+    // parallel jaw fits around them.
+    (void)top_mid;
+    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), -outward, false},
+                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), -outward, false}};
     B.Add("C", ShapeKind::kU, dC, UBar(wb, wt, leg), rC, bi);
   };
   {

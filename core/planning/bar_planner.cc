@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
@@ -29,6 +30,39 @@ constexpr model::RobotIndex kTyingRobot = 1;
 constexpr model::RobotIndex kPlacingRobots[2] = {0, 2};
 
 RigidTransform TransZ(double z) { return RigidTransform(Eigen::Vector3d(0, 0, z)); }
+
+// Why samples were rejected, for a failure message a person can act on: counts per reason and
+// the body pair most often in collision.
+class RejectTally {
+ public:
+  void Count(const std::string& reason) { ++reasons_[reason]; }
+  void Collision(const std::string& reason, const std::string& pair) {
+    Count(reason);
+    ++pairs_[pair];
+  }
+  std::string Describe() const {
+    std::vector<std::pair<int, std::string>> r;
+    for (const auto& [k, v] : reasons_) r.push_back({-v, k});
+    std::sort(r.begin(), r.end());
+    std::ostringstream m;
+    for (std::size_t i = 0; i < r.size(); ++i) m << (i ? ", " : "") << -r[i].first << " " << r[i].second;
+    if (!pairs_.empty()) {
+      auto best = std::max_element(pairs_.begin(), pairs_.end(),
+                                   [](const auto& a, const auto& b) { return a.second < b.second; });
+      m << "; most frequent collision: " << best->first << " (" << best->second << "×)";
+    }
+    return m.str();
+  }
+
+ private:
+  std::map<std::string, int> reasons_;
+  std::map<std::string, int> pairs_;
+};
+
+// The first colliding pair of a state, without the state dump (for tallies).
+std::string FirstPair(const col::CollisionReport& rep) {
+  return rep.collisions.empty() ? std::string("?") : rep.collisions.front().description;
+}
 
 // What the collision query needs to know about the bar during a motion.
 struct BarScene {
@@ -242,6 +276,10 @@ bool Planner::Setup() {
   if (rebar_->shape == model::ShapeKind::kStraight) {
     const auto& v = rebar_->centerline_Rebar.vertices;
     if (v.size() >= 2) rt.thread_axis_Bar = (v.back() - v.front()).normalized();
+  } else if (rebar_->shape == model::ShapeKind::kU) {
+    // A U-bar slides out along its legs (parallel): web first, away from the bars it closes.
+    const auto& v = rebar_->centerline_Rebar.vertices;
+    if (v.size() >= 2 && (v[0] - v[1]).norm() > 1e-9) rt.thread_axis_Bar = (v[0] - v[1]).normalized();
   } else if (rebar_->shape == model::ShapeKind::kClosedLink || rebar_->shape == model::ShapeKind::kHoop) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (const auto& pt : points_Bar_) mean += pt;
@@ -295,35 +333,109 @@ bool Planner::PlanPlaceConfiguration() {
   std::vector<Cand> cands[kNumRobots];
   const CellQ home = cell_.home();
   const int wanted = 3 * std::max(1, p_.place.valid_wanted);
-  for (int r : kPlacingRobots) {
+  RejectTally tally[kNumRobots];
+  // The gantry order leaves robot 1 at least two separations left of robot 3: with each arm
+  // reaching at most `reach` sideways from its grip's wrist centre, a sample of one robot beyond
+  // these bounds leaves no room for the other (nor the tying robot between them).
+  const double sep = cell_.description().min_gantry_x_separation_m;
+  double x_bound[kNumRobots] = {0, 0, 0};
+  {
+    const double wc0 = WristCenterFor(cell_, 0, X_placed_ * X_BarGrip_[0]).x();
+    const double wc2 = WristCenterFor(cell_, 2, X_placed_ * X_BarGrip_[2]).x();
+    x_bound[0] = wc2 + cell_.opw_arm(2).params.reach_m() - 2.0 * sep;  // robot 1: x at most
+    x_bound[2] = wc0 - cell_.opw_arm(0).params.reach_m() + 2.0 * sep;  // robot 3: x at least
+  }
+  // One gantry position of robot r: IK at the grip, the retreat, the robot alone free.
+  auto try_gantry = [&](int r, const Eigen::Vector3d& g) {
     const RigidTransform X_grip = X_placed_ * X_BarGrip_[r];
     const RigidTransform X_pre = X_grip * TransZ(-p_.place.retreat_m);
-    const double phi0 = r == 0 ? M_PI : 0.0;  // outer robots keep to their side of the bar
     const ArmQ arm_home = home.segment<6>(RobotOffset(r) + 3);
+    if (r == 0 ? g.x() > x_bound[0] : g.x() < x_bound[2]) {
+      tally[r].Count("gantry samples leaving no room for the other placing robot");
+      return;
+    }
+    ++stats_.ik_calls;
+    const std::vector<ArmQ> sols = SolveArmIkAll(cell_, r, g, X_grip, arm_home);
+    if (sols.empty()) tally[r].Count("gantry samples without an arm IK solution");
+    for (std::size_t k = 0; k < sols.size() && k < static_cast<std::size_t>(p_.place.ik_per_sample); ++k) {
+      ++stats_.ik_calls;
+      if (!SolveArmIk(cell_, r, g, X_pre, sols[k])) {  // the retreat must exist
+        tally[r].Count("IK solutions without IK at the retreat");
+        continue;
+      }
+      // The robot alone must be free: the other placing robot at home but pushed to the far
+      // end of its rails (so that the gantry order does not reject a candidate near an end of
+      // the cage), the middle one between the outer two; pairs are checked together below.
+      CellQ q1 = home;
+      q1.segment<3>(RobotOffset(r)) = g;
+      q1.segment<6>(RobotOffset(r) + 3) = sols[k];
+      const int other = r == 0 ? 2 : 0;
+      const auto& x_limit = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(other))];
+      q1[RobotOffset(other)] = other == 0 ? x_limit.lower : x_limit.upper;
+      q1 = Idle(q1);
+      if (!cell_.IsValidState(q1)) {
+        tally[r].Count("candidates too close to the end of the rails for the gantry order");
+        continue;
+      }
+      if (!StateValid(q1, BarScene{{r}, false, nullptr}, X_placed_)) {
+        tally[r].Collision("candidates in collision",
+                           FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(q1),
+                                                     Query(BarScene{{r}, false, nullptr}, X_placed_))));
+        continue;
+      }
+      cands[r].push_back({g, sols[k]});
+    }
+  };
+  // Phase 1, the seed's workspace sampling (§6.2).
+  for (int r : kPlacingRobots) {
+    const RigidTransform X_grip = X_placed_ * X_BarGrip_[r];
+    const double phi0 = r == 0 ? M_PI : 0.0;  // outer robots keep to their side of the bar
     for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size()) < wanted; ++s) {
       if (Cancelled()) return false;
       ++stats_.samples;
       const auto g = SampleGantry(cell_, r, X_grip, phi0, p_.beta_alpha, p_.beta_beta, rng_);
-      if (!g) continue;
-      ++stats_.ik_calls;
-      const std::vector<ArmQ> sols = SolveArmIkAll(cell_, r, *g, X_grip, arm_home);
-      for (std::size_t k = 0; k < sols.size() && k < static_cast<std::size_t>(p_.place.ik_per_sample); ++k) {
-        ++stats_.ik_calls;
-        if (!SolveArmIk(cell_, r, *g, X_pre, sols[k])) continue;  // the retreat must exist
-        // The robot alone (the others at home, the middle one between the outer two) must be
-        // free; pairs are checked together below.
-        CellQ q1 = home;
-        q1.segment<3>(RobotOffset(r)) = *g;
-        q1.segment<6>(RobotOffset(r) + 3) = sols[k];
-        if (!StateValid(q1, BarScene{{r}, false, nullptr}, X_placed_)) continue;
-        cands[r].push_back({*g, sols[k]});
+      if (!g) {
+        tally[r].Count("gantry samples outside the gantry travel");
+        continue;
+      }
+      try_gantry(r, *g);
+    }
+  }
+  // Phase 2 (ours): when no pair of phase 1 leaves the two separations of the gantry order
+  // between the outer robots (grips at nearly the same x: a link or U across the cage), sample
+  // the gantry uniformly in the part of its travel that does, around each grip's wrist centre.
+  auto widest = [&] {
+    double lo = 1e9, hi = -1e9;
+    for (const Cand& c : cands[0]) lo = std::min(lo, c.g.x());
+    for (const Cand& c : cands[2]) hi = std::max(hi, c.g.x());
+    return hi - lo;
+  };
+  if (widest() < 2.0 * sep) {
+    for (int r : kPlacingRobots) {
+      const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]);
+      const double reach = cell_.opw_arm(r).params.reach_m();
+      const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
+      const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
+      const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
+      const double x_lo = std::max(lx.lower, r == 0 ? wc.x() - reach : x_bound[2]);
+      const double x_hi = std::min(lx.upper, r == 0 ? x_bound[0] : wc.x() + reach);
+      const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
+      if (x_lo > x_hi || y_lo > y_hi) continue;
+      const std::size_t had = cands[r].size();
+      for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size() - had) < wanted; ++s) {
+        if (Cancelled()) return false;
+        ++stats_.samples;
+        const Eigen::Vector3d g(rng_.Uniform(x_lo, x_hi), rng_.Uniform(y_lo, y_hi),
+                                rng_.Uniform(lz.lower, lz.upper));
+        try_gantry(r, g);
       }
     }
   }
   if (cands[0].empty() || cands[2].empty()) {
     return Fail(PlanStatus::kNoPlaceConfiguration,
-                std::string("no IK solution at the grip of robot ") + (cands[0].empty() ? "1" : "3") +
-                    " within " + std::to_string(p_.place.max_samples) + " gantry samples");
+                std::string("no valid configuration at the grip of robot ") + (cands[0].empty() ? "1" : "3") +
+                    " within " + std::to_string(p_.place.max_samples) + " gantry samples: " +
+                    tally[cands[0].empty() ? 0 : 2].Describe());
   }
   // Pairs by decreasing spread along the gantry x axis (room for the tying robot, §5.2).
   struct Pair {
@@ -342,6 +454,7 @@ bool Planner::PlanPlaceConfiguration() {
   const EdgeCheck check = MakeCheck(both);
   int valid = 0;
   double best_spread = -1e9;
+  RejectTally pair_tally;
   std::string last_why = "every pair breaks the gantry order or collides";
   for (const Pair& pr : pairs) {
     if (Cancelled()) return false;
@@ -351,7 +464,14 @@ bool Planner::PlanPlaceConfiguration() {
     q.segment<3>(RobotOffset(2)) = cands[2][pr.j].g;
     q.segment<6>(RobotOffset(2) + 3) = cands[2][pr.j].arm;
     q = Idle(q);
-    if (!StateValid(q, both, X_placed_)) continue;
+    if (!cell_.IsValidState(q)) {
+      pair_tally.Count("pairs breaking the gantry order");
+      continue;
+    }
+    if (!StateValid(q, both, X_placed_)) {
+      pair_tally.Collision("pairs in collision", FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(q), Query(both, X_placed_))));
+      continue;
+    }
     bool ok = true;
     for (int r : kPlacingRobots) {
       const RigidTransform X_pre = X_placed_ * X_BarGrip_[r] * TransZ(-p_.place.retreat_m);
@@ -363,6 +483,7 @@ bool Planner::PlanPlaceConfiguration() {
         ok = false;
         last_why = std::string("retreat of robot ") + std::to_string(r + 1) + ": " +
                    ToString(res.failure) + " (" + res.detail + ")";
+        pair_tally.Count(std::string("pairs whose retreat of robot ") + std::to_string(r + 1) + " fails (" + ToString(res.failure) + ")");
         break;
       }
     }
@@ -377,7 +498,7 @@ bool Planner::PlanPlaceConfiguration() {
   if (valid == 0) {
     return Fail(PlanStatus::kNoPlaceConfiguration,
                 "no valid pair of placing configurations among " + std::to_string(pairs.size()) +
-                    " (" + last_why + ")");
+                    ": " + pair_tally.Describe() + " (last: " + last_why + ")");
   }
   return true;
 }
@@ -397,6 +518,46 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     *why = "the goal configuration is not valid";
     return std::nullopt;
   }
+  // Gantry moves first (ours, before the RRT): through one or two via states built from the
+  // start and the goal (gantry up, across, down; arm folded up high, then across), each leg a
+  // checked joint interpolation. Most moves of a gantry robot are of this kind.
+  {
+    const int o = RobotOffset(robot);
+    const double z_top = cell_.joint_limits()[static_cast<std::size_t>(o + 2)].upper;
+    std::vector<std::vector<CellQ>> vias;
+    CellQ up = from.q;
+    up[o + 2] = z_top;
+    CellQ across = up;
+    across.segment<2>(o) = q_goal.segment<2>(o);
+    CellQ goal_high = q_goal;
+    goal_high[o + 2] = z_top;
+    CellQ across_arm = across;
+    across_arm.segment<6>(o + 3) = q_goal.segment<6>(o + 3);
+    CellQ xy_first = from.q;
+    xy_first.segment<2>(o) = q_goal.segment<2>(o);
+    vias.push_back({xy_first});
+    vias.push_back({up, across});
+    vias.push_back({up, goal_high});
+    vias.push_back({up, across, across_arm});
+    for (const auto& via : vias) {
+      std::vector<Waypoint> dense{from};
+      bool ok = true;
+      for (std::size_t i = 0; i <= via.size() && ok; ++i) {
+        CellQ target = i < via.size() ? via[i] : q_goal;
+        if (adjust) adjust(target);
+        InterpolationResult leg = InterpolateJoint(cell_, dense.back(), target, p_.interpolation, check, adjust);
+        if (!leg.ok()) {
+          ok = false;
+          break;
+        }
+        dense.insert(dense.end(), leg.waypoints.begin() + 1, leg.waypoints.end());
+      }
+      if (ok) {
+        *motion = MotionKind::kFreeSpace;
+        return dense;
+      }
+    }
+  }
   // RRT-Connect in the robot's 9-DOF space; the other joints fixed (or the middle robot at its
   // safe place between the outer two, an affine function of the state).
   const int o = RobotOffset(robot);
@@ -404,6 +565,23 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
   for (int i = 0; i < kRobotDof; ++i) {
     lower[i] = cell_.joint_limits()[o + i].lower;
     upper[i] = cell_.joint_limits()[o + i].upper;
+  }
+  // The gantry order bounds the moving robot's x by the robots that stand still: sample only
+  // there (every state outside is invalid anyway; between two gripping robots the window is a
+  // few centimetres of a 5.6 m rail).
+  {
+    const double sep = cell_.description().min_gantry_x_separation_m;
+    const double x0 = from.q[RobotOffset(0)], x1 = from.q[RobotOffset(1)], x2 = from.q[RobotOffset(2)];
+    if (robot == kTyingRobot) {
+      lower[0] = std::max(lower[0], x0 + sep);
+      upper[0] = std::min(upper[0], x2 - sep);
+    } else if (robot == 0) {
+      upper[0] = std::min(upper[0], middle_follows ? x2 - 2.0 * sep : x1 - sep);
+    } else {
+      lower[0] = std::max(lower[0], middle_follows ? x0 + 2.0 * sep : x1 + sep);
+    }
+    lower[0] = std::min(lower[0], std::min(from.q[o], q_goal[o]));
+    upper[0] = std::max(upper[0], std::max(from.q[o], q_goal[o]));
   }
   const CellQ base = from.q;
   auto lift = [&](const Eigen::VectorXd& x) {
@@ -511,32 +689,64 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
   const EdgeCheck check = MakeCheck(scene);
   const ArmQ arm_home = cell_.home().segment<6>(RobotOffset(kTyingRobot) + 3);
   const int o = RobotOffset(kTyingRobot);
+  RejectTally tally;
   for (int s = 0; s < p_.tie.max_samples; ++s) {
     if (Cancelled()) return false;
     ++stats_.samples;
     const double roll = rng_.Uniform(-M_PI, M_PI);
     const RigidTransform X_tcp = X_CellTie * RigidTransform(geometry::RotZ(roll), Eigen::Vector3d::Zero());
-    const auto g = SampleGantry(cell_, kTyingRobot, X_tcp, std::nullopt, p_.beta_alpha,
-                                p_.beta_beta, rng_);
-    if (!g || g->x() < x_lo || g->x() > x_hi) continue;
+    auto g = SampleGantry(cell_, kTyingRobot, X_tcp, std::nullopt, p_.beta_alpha,
+                          p_.beta_beta, rng_);
+    if (!g) {
+      tally.Count("gantry samples outside the gantry travel");
+      continue;
+    }
+    if (x_lo > x_hi) {
+      tally.Count("gantry samples with no room at all between robots 1 and 3");
+      continue;
+    }
+    if (g->x() < x_lo || g->x() > x_hi) {
+      // The gantry order leaves the tying robot a window between the placing robots (often a
+      // few centimetres): keep the sampled y, z and take x uniformly in the window.
+      g->x() = rng_.Uniform(x_lo, x_hi);
+    }
     ++stats_.ik_calls;
     const std::vector<ArmQ> sols = SolveArmIkAll(cell_, kTyingRobot, *g, X_tcp, arm_home);
+    if (sols.empty()) tally.Count("without an arm IK solution at the tie");
     for (std::size_t k = 0; k < sols.size() && k < static_cast<std::size_t>(p_.place.ik_per_sample); ++k) {
       CellQ q = q_scene;
       q.segment<3>(o) = *g;
       q.segment<6>(o + 3) = sols[k];
-      if (!StateValid(q, scene, X_placed_)) continue;
+      if (!cell_.IsValidState(q)) {
+        tally.Count("IK solutions breaking a cell limit");
+        continue;
+      }
+      if (!StateValid(q, scene, X_placed_)) {
+        tally.Collision("IK solutions in collision at the tie",
+                        FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(q), Query(scene, X_placed_))));
+        continue;
+      }
       const RigidTransform X_app = X_tcp * TransZ(-p_.tie.approach_m);
       ++stats_.ik_calls;
       const auto arm_app = SolveArmIk(cell_, kTyingRobot, *g, X_app, sols[k]);
-      if (!arm_app) continue;
+      if (!arm_app) {
+        tally.Count("without IK at the approach");
+        continue;
+      }
       CellQ qa = q;
       qa.segment<6>(o + 3) = *arm_app;
-      if (!StateValid(qa, scene, X_placed_)) continue;
+      if (!StateValid(qa, scene, X_placed_)) {
+        tally.Collision("approach configurations in collision",
+                        FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(qa), Query(scene, X_placed_))));
+        continue;
+      }
       InterpolationResult lin = InterpolateLinearTcp(cell_, Waypoint{qa, X_placed_},
                                                      {{kTyingRobot, *g, X_tcp}}, p_.interpolation, check);
       stats_.ik_calls += lin.ik_calls;
-      if (!lin.ok()) continue;
+      if (!lin.ok()) {
+        tally.Count(std::string("linear approaches failing (") + ToString(lin.failure) + ")");
+        continue;
+      }
       q_approach = qa;
       in_path = std::move(lin.waypoints);
       return true;
@@ -545,8 +755,9 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
   plan_.failed_tie = tie.id;
   return Fail(PlanStatus::kNoTieConfiguration,
               "no configuration of robot 2 reaches tie #" + std::to_string(tie.id.value()) +
-                  " with its " + std::to_string(p_.tie.approach_m) + " m approach in " +
-                  std::to_string(p_.tie.max_samples) + " samples",
+                  " (bars #" + std::to_string(tie.bar_a.value()) + " and #" + std::to_string(tie.bar_b.value()) +
+                  ") with its " + std::to_string(p_.tie.approach_m) + " m approach in " +
+                  std::to_string(p_.tie.max_samples) + " samples: " + tally.Describe(),
               &q_scene);
 }
 

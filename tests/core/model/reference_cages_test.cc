@@ -283,6 +283,7 @@ TEST(ReferenceCagesTest, SupplementaryDataIsConsistent) {
     std::map<std::int64_t, std::size_t> pos;
     for (std::size_t k = 0; k < s.installation_order.size(); ++k) pos[s.installation_order[k].value()] = k;
     // Grips: two per bar, robots 0 and 2, on the centreline, x along the bar.
+    const std::vector<Crossing> crossings = FindCrossings(cage);
     std::map<std::int64_t, std::set<int>> robots;
     for (const auto& g : s.grips) {
       const Rebar* bar = cage.FindBar(g.bar);
@@ -294,11 +295,19 @@ TEST(ReferenceCagesTest, SupplementaryDataIsConsistent) {
       const Eigen::Matrix3d R = X_CageGrip.rotation();
       EXPECT_LE((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
       EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
-      // Straight bars: gripped from above at 0.22 L / 0.78 L.
+      // Straight bars: gripped from above at 0.22 L / 0.78 L, slid along the bar by at most
+      // 80 mm to keep the fingers 35 mm from every crossing.
       if (bar->shape == ShapeKind::kStraight) {
         EXPECT_NEAR(R.col(2).z(), -1.0, 1e-9) << what << " " << bar->mark;
-        const double along = (X_CageGrip.translation() - c.points.front()).norm() / c.length();
-        EXPECT_NEAR(g.robot == 0 ? 0.22 : 0.78, along, 1e-9) << what << " " << bar->mark;
+        const double along = (X_CageGrip.translation() - c.points.front()).norm();
+        EXPECT_LE(std::abs((g.robot == 0 ? 0.22 : 0.78) * c.length() - along), 0.08 + 1e-9)
+            << what << " " << bar->mark;
+        for (const Crossing& x : crossings) {
+          if (x.bar_a == g.bar || x.bar_b == g.bar) {
+            const double s_x = x.bar_a == g.bar ? x.s_a_m : x.s_b_m;
+            EXPECT_GE(std::abs(s_x - along), 0.035 - 1e-9) << what << " " << bar->mark;
+          }
+        }
       }
     }
     for (const auto& b : cage.bars) {

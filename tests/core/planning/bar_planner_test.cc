@@ -1,0 +1,198 @@
+// The one-bar planner on the reference cages, checked by the independent verifier; the verifier
+// itself catches planted faults; plans are byte-identical across threads.
+#include "core/planning/bar_planner.h"
+
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "core/collision/query_context.h"
+#include "core/planning/verifier.h"
+#include "tests/core/planning/planning_test_util.h"
+
+namespace rebarcell::planning {
+namespace {
+
+using testing::ReferenceScene;
+
+// Seed 1: B-48 plans with 7 of the seeds 1..8 (4 fails: no place configuration); retrying a
+// failed bar with further seeds is the whole-cage planner's job.
+constexpr std::uint64_t kSeed = 1;
+
+BarPlan Plan(const PlanningScene& scene, model::RebarId bar, std::uint64_t seed,
+             collision::QueryContext& ctx) {
+  const BarTaskResult task = MakeBarTask(scene.cage, bar);
+  EXPECT_TRUE(task.ok()) << (task.problems.empty() ? "" : task.problems.front());
+  return PlanBarWithSeed(*scene.cell, *scene.world, ctx, scene.cage, task.task, PlannerParams{},
+                         seed);
+}
+
+// A bar of rc6 that plans and verifies today: B-48, a bottom-layer transverse bar (order 67 of
+// 224). Most other rc6 bars do not plan yet (see docs/planner.md, "What does not plan yet");
+// the benchmark reports the success rate over the whole cage.
+model::RebarId PlannableBar(const PlanningScene& scene) {
+  for (const model::Rebar& b : scene.cage.bars) {
+    if (b.label() == "B-48") return b.id;
+  }
+  ADD_FAILURE() << "rc6 has no bar B-48";
+  return model::RebarId(0);
+}
+
+TEST(BarPlannerTest, Rc6BarB48PlansAndVerifiesInBuildOrder) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  collision::QueryContext ctx(*scene.world);
+  const model::RebarId bar = PlannableBar(scene);
+  const BarPlan plan = Plan(scene, bar, kSeed, ctx);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+  EXPECT_TRUE(v.ok) << DescribeVerdict(v);
+  // Build order: the bar is picked, carried, placed, tied, released; robots end at home.
+  ASSERT_FALSE(plan.segments.empty());
+  EXPECT_EQ(plan.segments.front().kind, SegmentKind::kApproachPick);
+  // (B-48 rests on the chairs and is tied by the bars placed after it: it has no ties.)
+  bool saw_place = false, saw_transport = false;
+  for (const Segment& s : plan.segments) {
+    saw_place = saw_place || s.kind == SegmentKind::kPlace;
+    saw_transport = saw_transport || s.kind == SegmentKind::kTransport;
+  }
+  EXPECT_TRUE(saw_place && saw_transport);
+  EXPECT_EQ(plan.segments.back().waypoints.back().q, scene.cell->home());
+}
+
+TEST(BarPlannerTest, SameSeedGivesByteIdenticalPlanOnOtherThreads) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  const model::RebarId bar = PlannableBar(scene);
+  std::string ref;
+  {
+    collision::QueryContext ctx(*scene.world);
+    const BarPlan p = Plan(scene, bar, kSeed, ctx);
+    ASSERT_TRUE(p.ok()) << p.message;
+    ref = SerializePlan(p);
+  }
+  // Twice in sequence on another thread, then twice concurrently.
+  std::string seq1, seq2, con1, con2;
+  std::thread([&] {
+    collision::QueryContext ctx(*scene.world);
+    seq1 = SerializePlan(Plan(scene, bar, kSeed, ctx));
+    seq2 = SerializePlan(Plan(scene, bar, kSeed, ctx));
+  }).join();
+  std::thread a([&] {
+    collision::QueryContext ctx(*scene.world);
+    con1 = SerializePlan(Plan(scene, bar, kSeed, ctx));
+  });
+  std::thread b([&] {
+    collision::QueryContext ctx(*scene.world);
+    con2 = SerializePlan(Plan(scene, bar, kSeed, ctx));
+  });
+  a.join();
+  b.join();
+  EXPECT_EQ(seq1, ref);
+  EXPECT_EQ(seq2, ref);
+  EXPECT_EQ(con1, ref);
+  EXPECT_EQ(con2, ref);
+  // A different seed gives a different plan (the seed is really used).
+  collision::QueryContext ctx(*scene.world);
+  const BarPlan other = Plan(scene, bar, kSeed + 1, ctx);
+  ASSERT_TRUE(other.ok()) << other.message;
+  EXPECT_NE(SerializePlan(other), ref);
+}
+
+TEST(BarPlannerTest, CancelledBeforeStartReportsCancelled) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  const model::RebarId bar = scene.cage.supplementary->installation_order.back();
+  collision::QueryContext ctx(*scene.world);
+  std::stop_source source;
+  source.request_stop();
+  const BarTaskResult task = MakeBarTask(scene.cage, bar);
+  const BarPlan p = PlanBarWithSeed(*scene.cell, *scene.world, ctx, scene.cage, task.task,
+                                    PlannerParams{}, kSeed, source.get_token());
+  EXPECT_EQ(p.status, PlanStatus::kCancelled) << p.message;
+}
+
+class VerifierTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const PlanningScene& scene = ReferenceScene("rc6");
+    ctx_ = std::make_unique<collision::QueryContext>(*scene.world);
+    bar_ = PlannableBar(scene);
+    plan_ = Plan(scene, bar_, kSeed, *ctx_);
+    ASSERT_TRUE(plan_.ok()) << plan_.message;
+  }
+  Verdict Verify(const BarPlan& p) {
+    const PlanningScene& scene = ReferenceScene("rc6");
+    return VerifyBarPlan(*scene.cell, *scene.world, *ctx_, scene.cage, p);
+  }
+  static bool Has(const Verdict& v, ViolationKind kind, int segment, int step) {
+    for (const Violation& x : v.violations) {
+      if (x.kind == kind && x.segment == segment && (step < 0 || x.step == step)) return true;
+    }
+    return false;
+  }
+  std::unique_ptr<collision::QueryContext> ctx_;
+  model::RebarId bar_;
+  BarPlan plan_;
+};
+
+TEST_F(VerifierTest, AcceptsTheCorrectPlan) {
+  const Verdict v = Verify(plan_);
+  EXPECT_TRUE(v.ok) << DescribeVerdict(v);
+  EXPECT_GT(v.edges_checked, 100);
+}
+
+TEST_F(VerifierTest, CatchesAPlantedCollision) {
+  // Drive robot 1's gantry 0.3 m down at one waypoint of the placement: its arm and gripper go
+  // into the cage.
+  BarPlan bad = plan_;
+  int si = -1;
+  for (int i = 0; i < static_cast<int>(bad.segments.size()); ++i) {
+    if (bad.segments[static_cast<std::size_t>(i)].kind == SegmentKind::kPlace) si = i;
+  }
+  ASSERT_GE(si, 0);
+  Segment& s = bad.segments[static_cast<std::size_t>(si)];
+  const int wi = static_cast<int>(s.waypoints.size()) / 2;
+  s.waypoints[static_cast<std::size_t>(wi)].q[RobotOffset(0) + 2] -= 0.3;
+  const Verdict v = Verify(bad);
+  EXPECT_FALSE(v.ok);
+  EXPECT_TRUE(Has(v, ViolationKind::kCollision, si, wi)) << DescribeVerdict(v);
+  bool named = false;
+  for (const Violation& x : v.violations) {
+    named = named || (x.kind == ViolationKind::kCollision && x.bodies.find("robot 1") != std::string::npos);
+  }
+  EXPECT_TRUE(named) << DescribeVerdict(v);
+}
+
+TEST_F(VerifierTest, CatchesAShiftedWaypoint) {
+  // Shift the bar by 1 mm at one transport waypoint: the grips no longer hold it there.
+  BarPlan bad = plan_;
+  int si = -1;
+  for (int i = 0; i < static_cast<int>(bad.segments.size()); ++i) {
+    if (bad.segments[static_cast<std::size_t>(i)].kind == SegmentKind::kTransport) si = i;
+  }
+  ASSERT_GE(si, 0);
+  Segment& s = bad.segments[static_cast<std::size_t>(si)];
+  const int wi = static_cast<int>(s.waypoints.size()) / 2;
+  auto& X = s.waypoints[static_cast<std::size_t>(wi)].X_CellBar;
+  X.set_translation(X.translation() + Eigen::Vector3d(0, 0.001, 0));
+  const Verdict v = Verify(bad);
+  EXPECT_FALSE(v.ok);
+  EXPECT_TRUE(Has(v, ViolationKind::kGripOffset, si, wi)) << DescribeVerdict(v);
+}
+
+TEST_F(VerifierTest, CatchesAJumpABrokenLimitAndAWrongEnd) {
+  BarPlan bad = plan_;
+  Segment& first = bad.segments.front();
+  const int wi = static_cast<int>(first.waypoints.size()) / 2;
+  first.waypoints[static_cast<std::size_t>(wi)].q[RobotOffset(0) + 7] = 3.0;  // J5 beyond 130°
+  Segment& last = bad.segments.back();
+  for (Waypoint& w : last.waypoints) {
+    w.X_CellBar.set_translation(w.X_CellBar.translation() + Eigen::Vector3d(0.002, 0, 0));
+  }
+  const Verdict v = Verify(bad);
+  EXPECT_TRUE(Has(v, ViolationKind::kJointLimit, 0, wi)) << DescribeVerdict(v);
+  EXPECT_TRUE(Has(v, ViolationKind::kJointJump, 0, wi)) << DescribeVerdict(v);
+  EXPECT_TRUE(Has(v, ViolationKind::kBarTarget, static_cast<int>(bad.segments.size()) - 1, -1))
+      << DescribeVerdict(v);
+}
+
+}  // namespace
+}  // namespace rebarcell::planning
