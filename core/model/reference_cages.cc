@@ -797,15 +797,18 @@ Cage GenerateRc4(const Rc4Params& p) {
   const double zx_lo = z_by + d0 / 2 + g + dU / 2, zy_lo = zx_lo + dU + g;
   const double web = c + dU / 2;
   int ui = 0;
-  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& outward) {
+  // A web on an x face is gripped from the +y side, along the face (its neighbours on that side
+  // come later in the order): from outside the face one of the placing robots would have to
+  // reach back past the other. A web on a y face is gripped from outside the face.
+  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& grip_z) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
     const Vector3d top_mid = wt + leg.normalized() * (rU + 0.5 * (leg.norm() - rU));
-    // Both grips on the web, from outside the face, a quarter of the web from its middle: the
-    // legs lie a clear gap beside the bars they close and under the crossing layer, so no
-    // parallel jaw fits around them.
+    // Both grips on the web, a quarter of the web from its middle, tool axis `grip_z`: the legs
+    // lie a clear gap beside the bars they close and under the crossing layer, so no parallel
+    // jaw fits around them.
     (void)top_mid;
-    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), -outward, false},
-                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), -outward, false}};
+    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), grip_z, false},
+                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), grip_z, false}};
     B.Add("C", ShapeKind::kU, dU, UBar(wb, wt, leg), rU, bi);
   };
   const double leg_len = p.u_leg_m - dU / 2;
@@ -814,7 +817,7 @@ Cage GenerateRc4(const Rc4Params& p) {
     const double sx = face == 0 ? 1.0 : -1.0;
     for (int i = 0; i < nt; ++i) {
       const double y = y_tx[i] + (y_tx[i] <= W / 2 ? lap : -lap);
-      add_u({xw, y, zx_lo}, {xw, y, z_tx}, {sx * leg_len, 0, 0}, {-sx, 0, 0});
+      add_u({xw, y, zx_lo}, {xw, y, z_tx}, {sx * leg_len, 0, 0}, -kY);  // from +y (see below)
     }
   }
   for (int face = 0; face < 2; ++face) {  // y = 0, y = W
@@ -822,7 +825,7 @@ Cage GenerateRc4(const Rc4Params& p) {
     const double sy = face == 0 ? 1.0 : -1.0;
     for (int j = 0; j < nt; ++j) {
       const double x = x_ty[j] + (x_ty[j] <= L / 2 ? lap : -lap);
-      add_u({x, yw, zy_lo}, {x, yw, z_ty}, {0, sy * leg_len, 0}, {0, -sy, 0});
+      add_u({x, yw, zy_lo}, {x, yw, z_ty}, {0, sy * leg_len, 0}, {0, sy, 0});
     }
   }
   // Chairs between the mats, under top-mat y-bars, clear of the U legs.
@@ -1001,15 +1004,18 @@ Cage GenerateRc6(const Rc6Params& p) {
   const double web = c + dC / 2;
   const double leg_len = p.c_leg_m - dC / 2;
   int ui = 0;
-  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& outward) {
+  // A web on an x face is gripped from the +y side, along the face (its neighbours on that side
+  // come later in the order): from outside the face one of the placing robots would have to
+  // reach back past the other. A web on a y face is gripped from outside the face.
+  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& grip_z) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
     const Vector3d top_mid = wt + leg.normalized() * (rC + 0.5 * (leg.norm() - rC));
-    // Both grips on the web, from outside the face, a quarter of the web from its middle: the
-    // legs lie a clear gap beside the bars they close and under the crossing layer, so no
-    // parallel jaw fits around them.
+    // Both grips on the web, a quarter of the web from its middle, tool axis `grip_z`: the legs
+    // lie a clear gap beside the bars they close and under the crossing layer, so no parallel
+    // jaw fits around them.
     (void)top_mid;
-    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), -outward, false},
-                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), -outward, false}};
+    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), grip_z, false},
+                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), grip_z, false}};
     B.Add("C", ShapeKind::kU, dC, UBar(wb, wt, leg), rC, bi);
   };
   {
@@ -1022,7 +1028,7 @@ Cage GenerateRc6(const Rc6Params& p) {
       const double sx = face == 0 ? 1.0 : -1.0;
       for (int i = 0; i < nA; ++i) {
         const double y = yA[i] + (yA[i] <= W / 2 + 1e-9 ? off : -off);
-        add_u({xw, y, z0}, {xw, y, z1}, {sx * leg_len, 0, 0}, {-sx, 0, 0});
+        add_u({xw, y, z0}, {xw, y, z1}, {sx * leg_len, 0, 0}, -kY);  // from +y (see below)
       }
     }
   }
@@ -1036,7 +1042,7 @@ Cage GenerateRc6(const Rc6Params& p) {
       const double sy = face == 0 ? 1.0 : -1.0;
       for (int j = 0; j < nB; ++j) {
         const double x = xB[j] + (xB[j] <= L / 2 + 1e-9 ? off : -off);
-        add_u({x, yw, z0}, {x, yw, z1}, {0, sy * leg_len, 0}, {0, -sy, 0});
+        add_u({x, yw, z0}, {x, yw, z1}, {0, sy * leg_len, 0}, {0, sy, 0});
       }
     }
   }

@@ -45,7 +45,7 @@ TEST(CellJsonTest, DefaultCellReadsWithoutProblems) {
   EXPECT_TRUE(r.problems.empty()) << Dump(r);
   EXPECT_EQ(r.cell->name, "default");
   EXPECT_EQ(r.cell->robots[1].tool.kind, kinematics::ToolKind::kTyingTool);
-  EXPECT_DOUBLE_EQ(r.cell->min_gantry_x_separation_m, 0.55);
+  EXPECT_DOUBLE_EQ(r.cell->min_gantry_x_separation_m, 0.4);
   EXPECT_EQ(r.cell->robots[0].arm.capsules.size(), 6u);
   EXPECT_EQ(r.cell->robots[0].gantry.boxes.size(), 2u);
   EXPECT_EQ(r.cell->fixture.supports.size(), 6u);

@@ -80,7 +80,7 @@ TEST(CellModelTest, CheckStateReportsLimitsAndGantryOrder) {
   CellQ q = cell.home();
   EXPECT_TRUE(cell.CheckState(q).empty());
   q[CellJointIndex(1, 7)] = 2.4;  // robot 2 J5 beyond 130 deg
-  q[CellJointIndex(1, 0)] = q[CellJointIndex(0, 0)] + 0.5;  // robot 2 only 0.5 m from robot 1
+  q[CellJointIndex(1, 0)] = q[CellJointIndex(0, 0)] + 0.3;  // robot 2 only 0.3 m from robot 1
   const auto v = cell.CheckState(q);
   ASSERT_EQ(v.size(), 2u);
   EXPECT_EQ(v[0].kind, StateViolation::Kind::kJointLimit);
@@ -90,9 +90,9 @@ TEST(CellModelTest, CheckStateReportsLimitsAndGantryOrder) {
   EXPECT_EQ(v[1].robot, 1);
   EXPECT_FALSE(cell.GantryOrderOk(q));
   q = cell.home();
-  q[CellJointIndex(2, 0)] = q[CellJointIndex(1, 0)] + 0.5500001;  // just above the separation
+  q[CellJointIndex(2, 0)] = q[CellJointIndex(1, 0)] + 0.4000001;  // just above the separation
   EXPECT_TRUE(cell.GantryOrderOk(q));
-  q[CellJointIndex(2, 0)] = q[CellJointIndex(1, 0)] + 0.5499999;  // just below: no tolerance
+  q[CellJointIndex(2, 0)] = q[CellJointIndex(1, 0)] + 0.3999999;  // just below: no tolerance
   EXPECT_FALSE(cell.GantryOrderOk(q));
   q[5] = std::nan("");
   EXPECT_EQ(cell.CheckState(q).at(0).kind, StateViolation::Kind::kNotFinite);

@@ -15,7 +15,7 @@ namespace {
 
 using testing::ReferenceScene;
 
-// Seed 1: B-48 plans with 7 of the seeds 1..8 (4 fails: no place configuration); retrying a
+// Seed 1: B-52 plans with 4 of the seeds 1..6 (3 and 5: no transport path); retrying a
 // failed bar with further seeds is the whole-cage planner's job.
 constexpr std::uint64_t kSeed = 1;
 
@@ -27,18 +27,18 @@ BarPlan Plan(const PlanningScene& scene, model::RebarId bar, std::uint64_t seed,
                          seed);
 }
 
-// A bar of rc6 that plans and verifies today: B-48, a bottom-layer transverse bar (order 67 of
+// A bar of rc6 that plans and verifies today: B-52, a top-layer transverse bar (order 71 of
 // 224). Most other rc6 bars do not plan yet (see docs/planner.md, "What does not plan yet");
 // the benchmark reports the success rate over the whole cage.
 model::RebarId PlannableBar(const PlanningScene& scene) {
   for (const model::Rebar& b : scene.cage.bars) {
-    if (b.label() == "B-48") return b.id;
+    if (b.label() == "B-52") return b.id;
   }
-  ADD_FAILURE() << "rc6 has no bar B-48";
+  ADD_FAILURE() << "rc6 has no bar B-52";
   return model::RebarId(0);
 }
 
-TEST(BarPlannerTest, Rc6BarB48PlansAndVerifiesInBuildOrder) {
+TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
   const PlanningScene& scene = ReferenceScene("rc6");
   collision::QueryContext ctx(*scene.world);
   const model::RebarId bar = PlannableBar(scene);
@@ -49,7 +49,7 @@ TEST(BarPlannerTest, Rc6BarB48PlansAndVerifiesInBuildOrder) {
   // Build order: the bar is picked, carried, placed, tied, released; robots end at home.
   ASSERT_FALSE(plan.segments.empty());
   EXPECT_EQ(plan.segments.front().kind, SegmentKind::kApproachPick);
-  // (B-48 rests on the chairs and is tied by the bars placed after it: it has no ties.)
+  // (B-52 rests on the chairs and is tied by the bars placed after it: it has no ties.)
   bool saw_place = false, saw_transport = false;
   for (const Segment& s : plan.segments) {
     saw_place = saw_place || s.kind == SegmentKind::kPlace;
