@@ -1,5 +1,6 @@
 // rebarcell plan-bar: plan one bar with the seed's de-construction method and verify the plan
-// independently. `plan` and `verify` (whole cages) belong to issue [P2] and say so.
+// independently. rebarcell plan: every bar of a cage on a worker pool (core/planning/
+// cage_planner.h), with the report.
 #include <cinttypes>
 #include <cstdio>
 #include <fstream>
@@ -14,8 +15,10 @@
 #include "core/model/reference_cages.h"
 #include "core/planning/bar_planner.h"
 #include "core/planning/bar_task.h"
+#include "core/planning/cage_planner.h"
 #include "core/planning/planning_scene.h"
 #include "core/planning/verifier.h"
+#include "tools/rebarcell/cage_files.h"
 #include "tools/rebarcell/commands.h"
 
 namespace rebarcell::cli {
@@ -26,7 +29,7 @@ using nlohmann::json;
 
 constexpr const char* kPlanBarUsage =
     "usage: rebarcell plan-bar CAGE --bar ID [--seed N] [--cell FILE] [-o FILE] [--json]\n"
-    "  CAGE   a reference cage name rc1..rc6 (generated); cage JSON files: not yet\n"
+    "  CAGE   a reference cage name rc1..rc6 (generated), or a cage JSON / IFC file\n"
     "  --bar  the bar's id, its mark, or 'last' (the last of the installation order)\n"
     "  --seed the plan seed (default 1); the bar's generator is Fork(bar id) of it\n"
     "  --cell the cell description (default cells/default.json)\n"
@@ -103,6 +106,49 @@ std::optional<model::RebarId> FindBar(const model::Cage& cage, const std::string
   return std::nullopt;
 }
 
+
+// The cage a planning command names: a reference cage (generated) or a file. Prints the
+// problems and returns nullopt when it cannot be loaded.
+std::optional<model::Cage> LoadCageArg(const char* command, const std::string& arg) {
+  for (const std::string& n : model::ReferenceCageNames()) {
+    if (n == arg) return model::GenerateReferenceCage(arg);
+  }
+  LoadedCage loaded = LoadCageFile(arg);
+  for (const auto& p : loaded.problems) {
+    std::fprintf(stderr, "rebarcell %s: %s: %s%s%s\n", command, arg.c_str(),
+                 p.where.empty() ? "" : p.where.c_str(), p.where.empty() ? "" : ": ", p.message.c_str());
+  }
+  if (!loaded.cage) {
+    std::fprintf(stderr, "rebarcell %s: '%s' is neither a reference cage (rc1..rc6) nor a readable cage file\n",
+                 command, arg.c_str());
+    return std::nullopt;
+  }
+  return std::move(loaded.cage);
+}
+
+// The cell file, or nullptr after printing its problems.
+std::shared_ptr<const kinematics::CellModel> LoadCellArg(const char* command, const std::string& path) {
+  formats::CellReadResult cell_read = formats::ReadCellJsonFile(path);
+  if (!cell_read.cell) {
+    std::fprintf(stderr, "rebarcell %s: the cell file %s is invalid:\n", command, path.c_str());
+    for (const auto& p : cell_read.problems) {
+      std::fprintf(stderr, "  %s: %s\n", p.where.c_str(), p.message.c_str());
+    }
+    return nullptr;
+  }
+  return std::make_shared<const kinematics::CellModel>(std::move(*cell_read.cell));
+}
+
+bool ParseCount(const std::string& text, std::uint64_t& out) {
+  try {
+    std::size_t used = 0;
+    out = std::stoull(text, &used);
+    return used == text.size() && !text.empty() && text[0] != '-';
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 }  // namespace
 
 int RunPlanBar(const Args& args) {
@@ -164,32 +210,11 @@ int RunPlanBar(const Args& args) {
     return 2;
   }
 
-  // The cell.
-  formats::CellReadResult cell_read = formats::ReadCellJsonFile(cell_path);
-  if (!cell_read.cell) {
-    std::fprintf(stderr, "rebarcell plan-bar: the cell file %s is invalid:\n", cell_path.c_str());
-    for (const auto& p : cell_read.problems) {
-      std::fprintf(stderr, "  %s: %s\n", p.where.c_str(), p.message.c_str());
-    }
-    return 1;
-  }
-  auto cell = std::make_shared<const kinematics::CellModel>(std::move(*cell_read.cell));
-
-  // The cage.
-  model::Cage cage;
-  bool is_reference = false;
-  for (const std::string& n : model::ReferenceCageNames()) is_reference = is_reference || n == cage_arg;
-  if (is_reference) {
-    cage = model::GenerateReferenceCage(cage_arg);
-  } else {
-    // Cage files need the cage JSON reader (core/formats/cage_json.h), not on main when this
-    // was written: say so rather than guess.
-    std::fprintf(stderr,
-                 "rebarcell plan-bar: '%s' is not a reference cage name (rc1..rc6); reading cage "
-                 "files is not wired in yet\n",
-                 cage_arg.c_str());
-    return 1;
-  }
+  auto cell = LoadCellArg("plan-bar", cell_path);
+  if (!cell) return 1;
+  std::optional<model::Cage> loaded = LoadCageArg("plan-bar", cage_arg);
+  if (!loaded) return 1;
+  model::Cage cage = std::move(*loaded);
   const std::optional<model::RebarId> bar = FindBar(cage, bar_arg);
   if (!bar) {
     std::fprintf(stderr, "rebarcell plan-bar: cage '%s' has no bar '%s' (give an id, a mark or 'last')\n",
@@ -256,10 +281,138 @@ int RunPlanBar(const Args& args) {
   return plan.ok() && verdict.ok ? 0 : 1;
 }
 
-int RunPlan(const Args&) {
-  std::fprintf(stderr,
-               "rebarcell plan: not implemented yet (issue [P2]: whole cages; use plan-bar for one bar)\n");
-  return 2;
+constexpr const char* kPlanUsage =
+    "usage: rebarcell plan CAGE [--cell FILE] [--threads N] [--seed S] [--attempts N]\n"
+    "                      [--report report.json] [--json]\n"
+    "  CAGE       a reference cage name rc1..rc6, or a cage JSON / IFC file with an\n"
+    "             installation order, grips and ties (supplementary data)\n"
+    "  --threads  worker threads (default: every hardware thread); the plan does not depend on it\n"
+    "  --seed     the plan seed (default 1); bar b, attempt a uses AttemptSeed(S, a) forked by b\n"
+    "  --attempts seeds tried per bar before it is reported failed (default 3)\n"
+    "  --report   write the report as JSON (bars_total, bars_planned, bars_failed, bars_reused,\n"
+    "             verified, planning_wall_s, cycle_time_s, ties_per_hour, per-bar status)\n"
+    "  --json     print the report JSON instead of the per-bar lines\n"
+    "  Exit 0 when every bar planned and verified, 1 when some did not (the report says which\n"
+    "  and why), 2 on wrong usage.\n"
+    "  Writing the plan file (-o plan.json, docs/formats/plan-json.md) is not wired in yet.\n";
+
+json ReportJson(const planning::CagePlan& plan, const std::string& cage_name) {
+  const planning::CagePlanReport& r = plan.report;
+  json bars = json::array();
+  for (const planning::BarResult& b : plan.bars) {
+    json j = {{"bar", b.bar.value()},
+              {"mark", b.label},
+              {"status", b.planned() ? "success" : std::string(planning::ToString(b.plan.status))},
+              {"verified", b.planned()},
+              {"attempts", b.attempts},
+              {"planning_s", b.planning_s}};
+    if (!b.planned()) j["reason"] = b.FailureReason();
+    if (b.timed) {
+      j["cycle_time_s"] = b.timed->cycle_time_s;
+      j["ties"] = b.timed->ties;
+    }
+    bars.push_back(std::move(j));
+  }
+  return {{"cage", cage_name},
+          {"seed", plan.seed},
+          {"bars_total", r.bars_total},
+          {"bars_planned", r.bars_planned},
+          {"bars_failed", r.bars_failed},
+          {"bars_reused", r.bars_reused},
+          {"reuse", "not implemented yet: every bar is planned on its own"},
+          {"verified", r.verified},
+          {"planning_wall_s", r.planning_wall_s},
+          {"planning_cpu_s", r.planning_cpu_s},
+          {"bar_time_s", {{"median", r.bar_time_median_s}, {"p95", r.bar_time_p95_s}, {"max", r.bar_time_max_s}}},
+          {"threads", r.threads},
+          {"cycle_time_s", r.cycle_time_s},
+          {"tying_time_s", r.tying_time_s},
+          {"ties", r.ties},
+          {"ties_per_hour", r.ties_per_hour},
+          {"gantry_path_m", {r.gantry_path_m[0], r.gantry_path_m[1], r.gantry_path_m[2]}},
+          {"bars", bars}};
+}
+
+int RunPlan(const Args& args) {
+  std::string cage_arg, report_path;
+  std::string cell_path = std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json";
+  planning::CagePlanParams params;
+  bool as_json = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::optional<std::string> {
+      if (i + 1 >= args.size()) {
+        std::fprintf(stderr, "rebarcell plan: %s needs a value\n%s", a.c_str(), kPlanUsage);
+        return std::nullopt;
+      }
+      return args[++i];
+    };
+    std::uint64_t n = 0;
+    if (a == "--threads" || a == "--seed" || a == "--attempts") {
+      auto v = value();
+      if (!v) return 2;
+      if (!ParseCount(*v, n) || (a != "--seed" && (n == 0 || n > 1024))) {
+        std::fprintf(stderr, "rebarcell plan: %s '%s' is not a valid count\n", a.c_str(), v->c_str());
+        return 2;
+      }
+      if (a == "--threads") params.threads = static_cast<int>(n);
+      if (a == "--seed") params.seed = n;
+      if (a == "--attempts") params.attempts_per_bar = static_cast<int>(n);
+    } else if (a == "--cell" || a == "--report") {
+      auto v = value();
+      if (!v) return 2;
+      (a == "--cell" ? cell_path : report_path) = *v;
+    } else if (a == "-o") {
+      std::fprintf(stderr, "rebarcell plan: writing the plan file (-o) is not wired in yet; use --report\n");
+      return 2;
+    } else if (a == "--json") {
+      as_json = true;
+    } else if (a == "--help" || a == "-h") {
+      std::fputs(kPlanUsage, stdout);
+      return 0;
+    } else if (!a.empty() && a[0] == '-' && a != "-") {
+      std::fprintf(stderr, "rebarcell plan: unknown option '%s'\n%s", a.c_str(), kPlanUsage);
+      return 2;
+    } else if (cage_arg.empty()) {
+      cage_arg = a;
+    } else {
+      std::fprintf(stderr, "rebarcell plan: unexpected argument '%s'\n%s", a.c_str(), kPlanUsage);
+      return 2;
+    }
+  }
+  if (cage_arg.empty()) {
+    std::fputs(kPlanUsage, stderr);
+    return 2;
+  }
+  auto cell = LoadCellArg("plan", cell_path);
+  if (!cell) return 1;
+  std::optional<model::Cage> cage = LoadCageArg("plan", cage_arg);
+  if (!cage) return 1;
+  const std::string cage_name = cage->name;
+  const planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
+  const planning::CagePlan plan = planning::PlanCage(
+      scene, params, {}, [&](std::size_t done, std::size_t total, const planning::BarResult& b) {
+        if (!as_json) {
+          std::fprintf(stderr, "[%zu/%zu] %s %s\n", done, total, b.label.c_str(),
+                       b.planned() ? "planned" : "failed");
+        }
+      });
+  if (!plan.error.empty()) {
+    std::fprintf(stderr, "rebarcell plan: %s\n", plan.error.c_str());
+    return 1;
+  }
+  const json report = ReportJson(plan, cage_name);
+  if (!report_path.empty()) {
+    std::ofstream f(report_path);
+    f << report.dump(1) << "\n";
+    if (!f) {
+      std::fprintf(stderr, "rebarcell plan: cannot write %s\n", report_path.c_str());
+      return 1;
+    }
+  }
+  if (as_json) std::cout << report.dump(2) << "\n";
+  else std::fputs(planning::DescribeCagePlan(plan).c_str(), stdout);
+  return plan.report.verified ? 0 : 1;
 }
 
 int RunVerify(const Args&) {

@@ -1,0 +1,94 @@
+#pragma once
+// The whole cage (seed paper Algorithm 2): every bar of the installation order planned against
+// the cage as it stands before it, robots starting and ending at home, so that the bars are
+// independent problems; they are planned on a pool of worker threads. Each bar's plan is checked
+// by the independent verifier and counts as planned only when it passes. A bar that fails is
+// retried with further seeds up to a budget; the result names every bar that failed and why and
+// still holds every bar that succeeded.
+//
+// Determinism: a bar's plan is a function of (cell, cage, bar, plan seed, attempt); results are
+// stored by the bar's place in the order, so the plan is the same whatever the thread count.
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/planning/bar_planner.h"
+#include "core/planning/planner_params.h"
+#include "core/planning/planning_scene.h"
+#include "core/planning/time_parameterization.h"
+#include "core/planning/verifier.h"
+
+namespace rebarcell::planning {
+
+struct CagePlanParams {
+  std::uint64_t seed = 1;
+  int threads = 0;           // worker threads; 0 = every hardware thread
+  int attempts_per_bar = 3;  // seeds tried per bar before it is reported failed
+  PlannerParams planner;
+  TimingParams timing;
+};
+
+// The seed of attempt `attempt` (0-based) of a bar: attempt 0 uses the plan seed itself (so
+// `rebarcell plan-bar --seed S` reproduces it), later attempts a fork of it. The bar planner
+// then forks by the bar id (PlanBarWithSeed).
+std::uint64_t AttemptSeed(std::uint64_t plan_seed, int attempt);
+
+// One bar of the cage plan.
+struct BarResult {
+  model::RebarId bar;
+  std::string label;    // mark, or "#id"
+  int attempts = 0;     // seeds tried
+  BarPlan plan;         // the attempt that planned and verified, else the last attempt
+  Verdict verdict;      // the verifier's on `plan` (ok only for a planned bar)
+  std::optional<TimedBarPlan> timed;  // planned bars only
+  double planning_s = 0.0;            // wall time of all attempts, on the worker thread
+  // Planned and passed the verifier.
+  bool planned() const { return plan.ok() && verdict.ok; }
+  // The reason a person can act on, for a failed bar: the planner's message, or the verifier's
+  // first violation when the planner claimed success (a planner bug).
+  std::string FailureReason() const;
+};
+
+// Totals over the cage (JSON report of docs/formats/plan-json.md).
+struct CagePlanReport {
+  std::int64_t bars_total = 0;
+  std::int64_t bars_planned = 0;
+  std::int64_t bars_failed = 0;
+  std::int64_t bars_reused = 0;  // path reuse (seed's translated twins): not implemented yet
+  bool verified = false;         // every bar planned and verified
+  double planning_wall_s = 0.0;
+  double planning_cpu_s = 0.0;   // sum over bars of their planning time
+  double bar_time_median_s = 0.0, bar_time_p95_s = 0.0, bar_time_max_s = 0.0;
+  double cycle_time_s = 0.0;     // sum of the planned bars' cycle times
+  double tying_time_s = 0.0;
+  std::int64_t ties = 0;
+  double ties_per_hour = 0.0;    // ties / tying time
+  double gantry_path_m[3] = {0.0, 0.0, 0.0};  // per robot, planned bars
+  int threads = 1;
+};
+
+struct CagePlan {
+  std::uint64_t seed = 0;
+  std::vector<BarResult> bars;  // in installation order
+  CagePlanReport report;
+  bool cancelled = false;
+  std::string error;  // set when the cage cannot be planned at all (no installation order, ...)
+};
+
+// Called from worker threads (serialized by the planner) after each bar: bars done so far, the
+// total, and the bar just finished.
+using CageProgressFn = std::function<void(std::size_t done, std::size_t total, const BarResult& bar)>;
+
+// Plans every bar of scene.cage's installation order. Thread-safe with respect to `scene`
+// (shared read-only); `progress` is never called concurrently with itself.
+CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, const StopToken& stop = {},
+                  const CageProgressFn& progress = {});
+
+// One line per bar ("B-52 planned in 1 attempt(s), 0.81 s" / "A-1 failed after 3 attempt(s):
+// no_transport_path: ...") and the totals; for the CLI and logs.
+std::string DescribeCagePlan(const CagePlan& plan);
+
+}  // namespace rebarcell::planning
