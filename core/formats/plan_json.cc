@@ -1,0 +1,704 @@
+#include "core/formats/plan_json.h"
+
+#include <charconv>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+namespace rebarcell::formats {
+
+namespace {
+
+using nlohmann::json;
+using planning::kCellDof;
+using planning::kRobotDof;
+
+constexpr std::string_view kHashKey = ",\"content_hash\":\"";
+
+std::uint64_t Fnv1a64(std::string_view bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+std::string HashText(std::string_view bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "fnv1a64:%016" PRIx64, Fnv1a64(bytes));
+  return buf;
+}
+
+const char* JointUnit(int j) { return j % kRobotDof < 3 ? "m" : "rad"; }
+
+// ---- writer -------------------------------------------------------------------------------
+
+class Writer {
+ public:
+  std::string out;
+
+  void Raw(std::string_view s) { out += s; }
+  void Key(std::string_view k, bool first = false) {
+    if (!first) out += ',';
+    String(k);
+    out += ':';
+  }
+  void String(std::string_view s) {
+    out += '"';
+    for (unsigned char c : s) {
+      switch (c) {
+        case '"': out += "\\\""; break;
+        case '\\': out += "\\\\"; break;
+        case '\b': out += "\\b"; break;
+        case '\f': out += "\\f"; break;
+        case '\n': out += "\\n"; break;
+        case '\r': out += "\\r"; break;
+        case '\t': out += "\\t"; break;
+        default:
+          if (c < 0x20) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04x", c);
+            out += buf;
+          } else {
+            out += static_cast<char>(c);
+          }
+      }
+    }
+    out += '"';
+  }
+  void Number(double v) {
+    if (!std::isfinite(v)) throw std::invalid_argument("plan json: non-finite number");
+    if (v == 0.0) v = 0.0;  // no "-0"
+    char buf[40];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    out.append(buf, r.ptr);
+  }
+  void Int(std::int64_t v) { out += std::to_string(v); }
+  void UInt(std::uint64_t v) { out += std::to_string(v); }
+  void Bool(bool b) { out += b ? "true" : "false"; }
+  void Null() { out += "null"; }
+  template <typename Id>
+  void OptId(const std::optional<Id>& id) {
+    if (id) Int(id->value()); else Null();
+  }
+};
+
+void WriteSegment(Writer& w, const PlanJsonSegment& s) {
+  w.Raw("{");
+  w.Key("kind", true);
+  w.String(planning::ToString(s.kind));
+  w.Key("motion");
+  w.String(planning::ToString(s.motion));
+  w.Key("tie_id");
+  w.OptId(s.tie);
+  w.Key("robot");
+  if (s.robot) w.Int(*s.robot + 1); else w.Null();
+  w.Key("gripping");
+  w.Raw("[");
+  for (std::size_t i = 0; i < s.gripping.size(); ++i) {
+    if (i) w.Raw(",");
+    w.Int(s.gripping[i] + 1);
+  }
+  w.Raw("]");
+  w.Key("bar_in_place");
+  w.Bool(s.bar_in_place);
+  w.Key("tie_contact");
+  w.Bool(s.tie_contact);
+  w.Key("dwell_waypoint");
+  if (s.dwell_waypoint) w.Int(*s.dwell_waypoint); else w.Null();
+  w.Key("dwell_s");
+  w.Number(s.dwell_s);
+  w.Key("waypoints");
+  w.Raw("[");
+  for (std::size_t i = 0; i < s.waypoints.size(); ++i) {
+    const PlanJsonWaypoint& p = s.waypoints[i];
+    if (i) w.Raw(",");
+    w.Raw("{");
+    w.Key("t_s", true);
+    w.Number(p.t_s);
+    w.Key("q");
+    w.Raw("[");
+    for (int j = 0; j < kCellDof; ++j) {
+      if (j) w.Raw(",");
+      w.Number(p.q[j]);
+    }
+    w.Raw("]");
+    w.Key("bar");
+    w.Raw("{");
+    w.Key("xyz_m", true);
+    w.Raw("[");
+    for (int j = 0; j < 3; ++j) {
+      if (j) w.Raw(",");
+      w.Number(p.bar_xyz_m[j]);
+    }
+    w.Raw("]");
+    w.Key("quat_wxyz");
+    w.Raw("[");
+    for (int j = 0; j < 4; ++j) {
+      if (j) w.Raw(",");
+      w.Number(p.bar_quat_wxyz[j]);
+    }
+    w.Raw("]}}");
+  }
+  w.Raw("]}");
+}
+
+void WriteBar(Writer& w, const PlanJsonBar& b) {
+  w.Raw("{");
+  w.Key("bar_id", true);
+  w.Int(b.bar.value());
+  w.Key("mark");
+  w.String(b.mark);
+  w.Key("status");
+  w.String(planning::ToString(b.status));
+  w.Key("message");
+  w.String(b.message);
+  w.Key("seed");
+  w.UInt(b.seed);
+  w.Key("failed_tie");
+  w.OptId(b.failed_tie);
+  w.Key("failed_waypoint");
+  if (b.failed_waypoint) w.Int(*b.failed_waypoint); else w.Null();
+  w.Key("blocking_bar");
+  w.OptId(b.blocking_bar);
+  w.Key("reused");
+  w.Bool(b.reused);
+  w.Key("cycle_time_s");
+  w.Number(b.cycle_time_s);
+  w.Key("tying_time_s");
+  w.Number(b.tying_time_s);
+  w.Key("segments");
+  w.Raw("[");
+  for (std::size_t i = 0; i < b.segments.size(); ++i) {
+    if (i) w.Raw(",");
+    WriteSegment(w, b.segments[i]);
+  }
+  w.Raw("]");
+  w.Key("tie_events");
+  w.Raw("[");
+  for (std::size_t i = 0; i < b.tie_events.size(); ++i) {
+    if (i) w.Raw(",");
+    w.Raw("{");
+    w.Key("tie_id", true);
+    w.Int(b.tie_events[i].tie.value());
+    w.Key("t_s");
+    w.Number(b.tie_events[i].t_s);
+    w.Key("dwell_s");
+    w.Number(b.tie_events[i].dwell_s);
+    w.Raw("}");
+  }
+  w.Raw("]}");
+}
+
+// Everything before `"content_hash"` (the hashed prefix), ending with the comma.
+std::string HashedPrefix(const PlanDocument& doc) {
+  Writer w;
+  w.Raw("{");
+  w.Key("format", true);
+  w.String(kPlanFormatId);
+  w.Key("version");
+  w.Int(kPlanFormatVersion);
+  w.Key("cell");
+  w.Raw("{");
+  w.Key("name", true);
+  w.String(doc.cell_name);
+  w.Key("hash");
+  w.String(doc.cell_hash);
+  w.Raw("}");
+  w.Key("cage");
+  w.Raw("{");
+  w.Key("name", true);
+  w.String(doc.cage_name);
+  w.Key("hash");
+  w.String(doc.cage_hash);
+  w.Raw("}");
+  w.Key("seed");
+  w.UInt(doc.seed);
+  w.Key("joints");
+  w.Raw("[");
+  for (int j = 0; j < kCellDof; ++j) {
+    if (j) w.Raw(",");
+    w.Raw("{");
+    w.Key("name", true);
+    w.String(doc.joint_names[j]);
+    w.Key("unit");
+    w.String(JointUnit(j));
+    w.Raw("}");
+  }
+  w.Raw("]");
+  w.Key("timing");
+  w.Raw("{");
+  w.Key("speed_override", true);
+  w.Number(doc.timing.speed_override);
+  w.Key("tie_dwell_s");
+  w.Number(doc.timing.tie_dwell_s);
+  w.Raw("}");
+  w.Key("bars");
+  w.Raw("[");
+  for (std::size_t i = 0; i < doc.bars.size(); ++i) {
+    if (i) w.Raw(",\n");
+    WriteBar(w, doc.bars[i]);
+  }
+  w.Raw("],");
+  return std::move(w.out);
+}
+
+// ---- reader -------------------------------------------------------------------------------
+
+class Reader {
+ public:
+  std::vector<Problem> problems;
+
+  void Error(const std::string& where, const std::string& message) {
+    problems.push_back({Severity::kError, where, message});
+  }
+
+  // The member `key` of object `obj` at `ptr`, or nullptr (with a problem) when missing.
+  const json* Member(const json& obj, const std::string& ptr, const char* key) {
+    auto it = obj.find(key);
+    if (it == obj.end()) {
+      Error(ptr + "/" + key, "missing member \"" + std::string(key) + "\"");
+      return nullptr;
+    }
+    return &*it;
+  }
+  bool Object(const json* j, const std::string& ptr) {
+    if (!j) return false;
+    if (!j->is_object()) Error(ptr, "expected an object");
+    return j->is_object();
+  }
+  bool Array(const json* j, const std::string& ptr) {
+    if (!j) return false;
+    if (!j->is_array()) Error(ptr, "expected an array");
+    return j->is_array();
+  }
+  void String(const json& obj, const std::string& ptr, const char* key, std::string& out) {
+    const json* j = Member(obj, ptr, key);
+    if (!j) return;
+    if (!j->is_string()) return Error(ptr + "/" + key, "expected a string");
+    out = j->get<std::string>();
+  }
+  void Bool(const json& obj, const std::string& ptr, const char* key, bool& out) {
+    const json* j = Member(obj, ptr, key);
+    if (!j) return;
+    if (!j->is_boolean()) return Error(ptr + "/" + key, "expected true or false");
+    out = j->get<bool>();
+  }
+  // A finite number >= lo.
+  bool NumberAt(const json& j, const std::string& where, double& out, double lo = -INFINITY) {
+    if (!j.is_number()) {
+      Error(where, "expected a number");
+      return false;
+    }
+    const double v = j.get<double>();
+    if (!std::isfinite(v) || v < lo) {
+      Error(where, "number " + j.dump() + " must be finite" +
+                       (std::isfinite(lo) ? " and >= " + json(lo).dump() : std::string()));
+      return false;
+    }
+    out = v;
+    return true;
+  }
+  void Number(const json& obj, const std::string& ptr, const char* key, double& out,
+              double lo = -INFINITY) {
+    if (const json* j = Member(obj, ptr, key)) NumberAt(*j, ptr + "/" + key, out, lo);
+  }
+  bool IntAt(const json& j, const std::string& where, std::int64_t& out, std::int64_t lo,
+             std::int64_t hi) {
+    if (!j.is_number_integer() || (j.is_number_unsigned() && j.get<std::uint64_t>() >
+                                                                 static_cast<std::uint64_t>(hi))) {
+      Error(where, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                       "]");
+      return false;
+    }
+    const std::int64_t v = j.get<std::int64_t>();
+    if (v < lo || v > hi) {
+      Error(where, "integer " + std::to_string(v) + " outside [" + std::to_string(lo) + ", " +
+                       std::to_string(hi) + "]");
+      return false;
+    }
+    out = v;
+    return true;
+  }
+  void Int(const json& obj, const std::string& ptr, const char* key, std::int64_t& out,
+           std::int64_t lo, std::int64_t hi) {
+    if (const json* j = Member(obj, ptr, key)) IntAt(*j, ptr + "/" + key, out, lo, hi);
+  }
+  void UInt(const json& obj, const std::string& ptr, const char* key, std::uint64_t& out) {
+    const json* j = Member(obj, ptr, key);
+    if (!j) return;
+    if (!j->is_number_unsigned()) return Error(ptr + "/" + key, "expected an integer >= 0");
+    out = j->get<std::uint64_t>();
+  }
+  // null or an integer in [lo, hi].
+  bool OptInt(const json& obj, const std::string& ptr, const char* key,
+              std::optional<std::int64_t>& out, std::int64_t lo, std::int64_t hi) {
+    const json* j = Member(obj, ptr, key);
+    if (!j) return false;
+    if (j->is_null()) {
+      out.reset();
+      return true;
+    }
+    std::int64_t v = 0;
+    if (!IntAt(*j, ptr + "/" + key, v, lo, hi)) return false;
+    out = v;
+    return true;
+  }
+  // An array of exactly `n` finite numbers.
+  template <typename Vec>
+  void Numbers(const json& obj, const std::string& ptr, const char* key, int n, Vec& out) {
+    const json* j = Member(obj, ptr, key);
+    const std::string where = ptr + "/" + key;
+    if (!Array(j, where)) return;
+    if (static_cast<int>(j->size()) != n) {
+      return Error(where, "expected " + std::to_string(n) + " numbers, got " +
+                              std::to_string(j->size()));
+    }
+    for (int i = 0; i < n; ++i) NumberAt((*j)[i], where + "/" + std::to_string(i), out[i]);
+  }
+  template <typename Enum>
+  void EnumValue(const json& obj, const std::string& ptr, const char* key, Enum last,
+                 Enum& out) {
+    std::string s;
+    const std::size_t before = problems.size();
+    String(obj, ptr, key, s);
+    if (problems.size() != before) return;
+    std::string allowed;
+    for (int i = 0; i <= static_cast<int>(last); ++i) {
+      const Enum e = static_cast<Enum>(i);
+      if (planning::ToString(e) == s) {
+        out = e;
+        return;
+      }
+      allowed += (i ? ", " : "") + std::string(planning::ToString(e));
+    }
+    Error(ptr + "/" + key, "unknown value \"" + s + "\" (one of " + allowed + ")");
+  }
+};
+
+constexpr std::int64_t kMaxId = (std::int64_t{1} << 53);
+
+void ReadSegment(Reader& r, const json& js, const std::string& ptr, PlanJsonSegment& s,
+                 double& t_prev) {
+  if (!r.Object(&js, ptr)) return;
+  r.EnumValue(js, ptr, "kind", planning::SegmentKind::kHome, s.kind);
+  r.EnumValue(js, ptr, "motion", planning::MotionKind::kFreeSpace, s.motion);
+  std::optional<std::int64_t> v;
+  if (r.OptInt(js, ptr, "tie_id", v, 0, kMaxId)) {
+    if (v) s.tie = model::TieId(*v);
+  }
+  if (r.OptInt(js, ptr, "robot", v, 1, planning::kNumRobots)) {
+    if (v) s.robot = static_cast<model::RobotIndex>(*v - 1);
+  }
+  const json* g = r.Member(js, ptr, "gripping");
+  if (r.Array(g, ptr + "/gripping")) {
+    for (std::size_t i = 0; i < g->size(); ++i) {
+      std::int64_t robot = 0;
+      if (r.IntAt((*g)[i], ptr + "/gripping/" + std::to_string(i), robot, 1, planning::kNumRobots)) {
+        s.gripping.push_back(static_cast<model::RobotIndex>(robot - 1));
+      }
+    }
+  }
+  r.Bool(js, ptr, "bar_in_place", s.bar_in_place);
+  r.Bool(js, ptr, "tie_contact", s.tie_contact);
+  std::optional<std::int64_t> dwell;
+  r.OptInt(js, ptr, "dwell_waypoint", dwell, 0, kMaxId);
+  r.Number(js, ptr, "dwell_s", s.dwell_s, 0.0);
+  const json* wps = r.Member(js, ptr, "waypoints");
+  const std::string wptr = ptr + "/waypoints";
+  if (!r.Array(wps, wptr)) return;
+  if (dwell) {
+    if (*dwell >= static_cast<std::int64_t>(wps->size())) {
+      r.Error(ptr + "/dwell_waypoint", "index " + std::to_string(*dwell) + " but the segment has " +
+                                           std::to_string(wps->size()) + " waypoints");
+    } else {
+      s.dwell_waypoint = static_cast<int>(*dwell);
+    }
+  }
+  s.waypoints.resize(wps->size());
+  for (std::size_t i = 0; i < wps->size(); ++i) {
+    const json& jw = (*wps)[i];
+    const std::string p = wptr + "/" + std::to_string(i);
+    if (!r.Object(&jw, p)) continue;
+    PlanJsonWaypoint& w = s.waypoints[i];
+    const std::size_t before = r.problems.size();
+    r.Number(jw, p, "t_s", w.t_s, 0.0);
+    if (r.problems.size() == before) {
+      if (w.t_s < t_prev) {
+        r.Error(p + "/t_s", "time " + json(w.t_s).dump() + " s is before the previous " +
+                                "waypoint's end " + json(t_prev).dump() + " s");
+      }
+      t_prev = w.t_s + (s.dwell_waypoint && *s.dwell_waypoint == static_cast<int>(i) ? s.dwell_s
+                                                                                      : 0.0);
+    }
+    r.Numbers(jw, p, "q", kCellDof, w.q);
+    const json* bar = r.Member(jw, p, "bar");
+    if (!r.Object(bar, p + "/bar")) continue;
+    r.Numbers(*bar, p + "/bar", "xyz_m", 3, w.bar_xyz_m);
+    const std::size_t before_q = r.problems.size();
+    r.Numbers(*bar, p + "/bar", "quat_wxyz", 4, w.bar_quat_wxyz);
+    if (r.problems.size() == before_q && std::abs(w.bar_quat_wxyz.norm() - 1.0) > 1e-6) {
+      r.Error(p + "/bar/quat_wxyz", "quaternion norm " + json(w.bar_quat_wxyz.norm()).dump() +
+                                        " is not 1 within 1e-6");
+    }
+  }
+}
+
+void ReadBar(Reader& r, const json& jb, const std::string& ptr, PlanJsonBar& b) {
+  if (!r.Object(&jb, ptr)) return;
+  std::int64_t id = 0;
+  r.Int(jb, ptr, "bar_id", id, 0, kMaxId);
+  b.bar = model::RebarId(id);
+  r.String(jb, ptr, "mark", b.mark);
+  r.EnumValue(jb, ptr, "status", planning::PlanStatus::kCancelled, b.status);
+  r.String(jb, ptr, "message", b.message);
+  r.UInt(jb, ptr, "seed", b.seed);
+  std::optional<std::int64_t> v;
+  if (r.OptInt(jb, ptr, "failed_tie", v, 0, kMaxId) && v) b.failed_tie = model::TieId(*v);
+  if (r.OptInt(jb, ptr, "failed_waypoint", v, 0, kMaxId) && v) {
+    b.failed_waypoint = static_cast<int>(*v);
+  }
+  if (r.OptInt(jb, ptr, "blocking_bar", v, 0, kMaxId) && v) b.blocking_bar = model::RebarId(*v);
+  r.Bool(jb, ptr, "reused", b.reused);
+  r.Number(jb, ptr, "cycle_time_s", b.cycle_time_s, 0.0);
+  r.Number(jb, ptr, "tying_time_s", b.tying_time_s, 0.0);
+  const json* segs = r.Member(jb, ptr, "segments");
+  if (r.Array(segs, ptr + "/segments")) {
+    b.segments.resize(segs->size());
+    double t_prev = 0.0;
+    for (std::size_t i = 0; i < segs->size(); ++i) {
+      ReadSegment(r, (*segs)[i], ptr + "/segments/" + std::to_string(i), b.segments[i], t_prev);
+    }
+  }
+  const json* ties = r.Member(jb, ptr, "tie_events");
+  if (r.Array(ties, ptr + "/tie_events")) {
+    for (std::size_t i = 0; i < ties->size(); ++i) {
+      const json& je = (*ties)[i];
+      const std::string p = ptr + "/tie_events/" + std::to_string(i);
+      if (!r.Object(&je, p)) continue;
+      PlanJsonTieEvent e;
+      std::int64_t tie = 0;
+      r.Int(je, p, "tie_id", tie, 0, kMaxId);
+      e.tie = model::TieId(tie);
+      r.Number(je, p, "t_s", e.t_s, 0.0);
+      r.Number(je, p, "dwell_s", e.dwell_s, 0.0);
+      b.tie_events.push_back(e);
+    }
+  }
+}
+
+}  // namespace
+
+std::array<std::string, planning::kCellDof> DefaultJointNames() {
+  static constexpr const char* kAxes[kRobotDof] = {"gantry_x", "gantry_y", "gantry_z",
+                                                   "joint_1",  "joint_2",  "joint_3",
+                                                   "joint_4",  "joint_5",  "joint_6"};
+  std::array<std::string, kCellDof> names;
+  for (int j = 0; j < kCellDof; ++j) {
+    names[j] = "robot_" + std::to_string(j / kRobotDof + 1) + "." + kAxes[j % kRobotDof];
+  }
+  return names;
+}
+
+PlanJsonBar MakePlanJsonBar(const planning::BarPlan& plan, std::string mark,
+                            const planning::TimedBarPlan& timed, bool reused) {
+  if (timed.segments.size() != plan.segments.size()) {
+    throw std::invalid_argument("MakePlanJsonBar: expected " +
+                                std::to_string(plan.segments.size()) + " timed segments, got " +
+                                std::to_string(timed.segments.size()));
+  }
+  PlanJsonBar b;
+  b.bar = plan.bar;
+  b.mark = std::move(mark);
+  b.status = plan.status;
+  b.message = plan.message;
+  b.seed = plan.seed;
+  b.failed_tie = plan.failed_tie;
+  b.failed_waypoint = plan.failed_waypoint;
+  b.blocking_bar = plan.blocking_bar;
+  b.reused = reused;
+  b.cycle_time_s = timed.cycle_time_s;
+  b.tying_time_s = timed.tying_time_s;
+  for (std::size_t s = 0; s < plan.segments.size(); ++s) {
+    const planning::Segment& seg = plan.segments[s];
+    const planning::TimedSegment& ts = timed.segments[s];
+    if (ts.t_s.size() != seg.waypoints.size()) {
+      throw std::invalid_argument("MakePlanJsonBar: segment " + std::to_string(s) + " has " +
+                                  std::to_string(seg.waypoints.size()) + " waypoints but " +
+                                  std::to_string(ts.t_s.size()) + " times");
+    }
+    PlanJsonSegment out;
+    out.kind = seg.kind;
+    out.motion = seg.motion;
+    out.tie = seg.tie;
+    out.robot = seg.robot;
+    out.gripping = seg.gripping;
+    out.bar_in_place = seg.bar_in_place;
+    out.tie_contact = seg.tie_contact;
+    out.dwell_waypoint = ts.dwell_waypoint;
+    out.dwell_s = ts.dwell_s;
+    out.waypoints.reserve(seg.waypoints.size());
+    for (std::size_t i = 0; i < seg.waypoints.size(); ++i) {
+      PlanJsonWaypoint w;
+      w.t_s = ts.t_s[i];
+      w.q = seg.waypoints[i].q;
+      w.bar_xyz_m = seg.waypoints[i].X_CellBar.translation();
+      w.bar_quat_wxyz = seg.waypoints[i].X_CellBar.quaternion_wxyz();
+      out.waypoints.push_back(w);
+    }
+    b.segments.push_back(std::move(out));
+  }
+  for (const planning::TieEvent& e : timed.tie_events) b.tie_events.push_back({e.tie, e.t_s, e.dwell_s});
+  return b;
+}
+
+std::string PlanContentHash(const PlanDocument& doc) { return HashText(HashedPrefix(doc)); }
+
+std::string WritePlanJson(const PlanDocument& doc) {
+  Writer w;
+  w.out = HashedPrefix(doc);
+  const std::string hash = HashText(w.out);
+  w.String("content_hash");
+  w.Raw(":");
+  w.String(hash);
+  w.Raw(",\n");
+  w.String("report");
+  w.Raw(":{");
+  const PlanJsonReport& r = doc.report;
+  w.Key("bars_total", true);
+  w.Int(r.bars_total);
+  w.Key("bars_planned");
+  w.Int(r.bars_planned);
+  w.Key("bars_failed");
+  w.Int(r.bars_failed);
+  w.Key("bars_reused");
+  w.Int(r.bars_reused);
+  w.Key("verified");
+  w.Bool(r.verified);
+  w.Key("planning_wall_s");
+  w.Number(r.planning_wall_s);
+  w.Key("planning_cpu_s");
+  w.Number(r.planning_cpu_s);
+  w.Key("cycle_time_s");
+  w.Number(r.cycle_time_s);
+  w.Key("ties_per_hour");
+  w.Number(r.ties_per_hour);
+  w.Raw("}}\n");
+  return std::move(w.out);
+}
+
+PlanReadResult ReadPlanJson(std::string_view text) {
+  PlanReadResult result;
+  Reader r;
+  json root;
+  try {
+    root = json::parse(text.begin(), text.end());
+  } catch (const json::parse_error& e) {
+    result.problems.push_back({Severity::kError, "", std::string("not valid JSON: ") + e.what()});
+    return result;
+  }
+  if (!r.Object(&root, "")) {
+    result.problems = std::move(r.problems);
+    return result;
+  }
+  PlanDocument doc;
+  std::string format;
+  r.String(root, "", "format", format);
+  if (!format.empty() && format != kPlanFormatId) {
+    r.Error("/format", "expected \"" + std::string(kPlanFormatId) + "\", got \"" + format + "\"");
+  }
+  std::int64_t version = 0;
+  r.Int(root, "", "version", version, 0, kMaxId);
+  if (version != 0 && version != kPlanFormatVersion) {
+    r.Error("/version", "version " + std::to_string(version) + " is not supported (expected " +
+                            std::to_string(kPlanFormatVersion) + ")");
+  }
+  for (const char* which : {"cell", "cage"}) {
+    const json* j = r.Member(root, "", which);
+    const std::string p = std::string("/") + which;
+    if (!r.Object(j, p)) continue;
+    std::string& name = which[1] == 'e' ? doc.cell_name : doc.cage_name;
+    std::string& hash = which[1] == 'e' ? doc.cell_hash : doc.cage_hash;
+    r.String(*j, p, "name", name);
+    r.String(*j, p, "hash", hash);
+  }
+  r.UInt(root, "", "seed", doc.seed);
+  const json* joints = r.Member(root, "", "joints");
+  if (r.Array(joints, "/joints")) {
+    if (joints->size() != static_cast<std::size_t>(kCellDof)) {
+      r.Error("/joints", "expected " + std::to_string(kCellDof) + " joints, got " +
+                             std::to_string(joints->size()));
+    } else {
+      for (int j = 0; j < kCellDof; ++j) {
+        const std::string p = "/joints/" + std::to_string(j);
+        if (!r.Object(&(*joints)[j], p)) continue;
+        r.String((*joints)[j], p, "name", doc.joint_names[j]);
+        std::string unit;
+        r.String((*joints)[j], p, "unit", unit);
+        if (!unit.empty() && unit != JointUnit(j)) {
+          r.Error(p + "/unit", "expected \"" + std::string(JointUnit(j)) + "\", got \"" + unit +
+                                   "\"");
+        }
+      }
+    }
+  }
+  const json* timing = r.Member(root, "", "timing");
+  if (r.Object(timing, "/timing")) {
+    r.Number(*timing, "/timing", "speed_override", doc.timing.speed_override, 0.0);
+    if (doc.timing.speed_override <= 0.0 || doc.timing.speed_override > 1.0) {
+      r.Error("/timing/speed_override", "must be in (0, 1]");
+    }
+    r.Number(*timing, "/timing", "tie_dwell_s", doc.timing.tie_dwell_s, 0.0);
+  }
+  const json* bars = r.Member(root, "", "bars");
+  if (r.Array(bars, "/bars")) {
+    doc.bars.resize(bars->size());
+    for (std::size_t i = 0; i < bars->size(); ++i) {
+      ReadBar(r, (*bars)[i], "/bars/" + std::to_string(i), doc.bars[i]);
+    }
+  }
+  r.String(root, "", "content_hash", result.content_hash);
+  const json* report = r.Member(root, "", "report");
+  if (r.Object(report, "/report")) {
+    PlanJsonReport& rep = doc.report;
+    r.Int(*report, "/report", "bars_total", rep.bars_total, 0, kMaxId);
+    r.Int(*report, "/report", "bars_planned", rep.bars_planned, 0, kMaxId);
+    r.Int(*report, "/report", "bars_failed", rep.bars_failed, 0, kMaxId);
+    r.Int(*report, "/report", "bars_reused", rep.bars_reused, 0, kMaxId);
+    r.Bool(*report, "/report", "verified", rep.verified);
+    r.Number(*report, "/report", "planning_wall_s", rep.planning_wall_s, 0.0);
+    r.Number(*report, "/report", "planning_cpu_s", rep.planning_cpu_s, 0.0);
+    r.Number(*report, "/report", "cycle_time_s", rep.cycle_time_s, 0.0);
+    r.Number(*report, "/report", "ties_per_hour", rep.ties_per_hour, 0.0);
+  }
+  for (const auto& [key, value] : root.items()) {
+    static constexpr const char* kKnown[] = {"format", "version", "cell",  "cage",
+                                             "seed",   "joints",  "timing", "bars",
+                                             "content_hash", "report"};
+    bool known = false;
+    for (const char* k : kKnown) known = known || key == k;
+    if (!known) r.Error("/" + key, "unknown member");
+  }
+  if (!result.content_hash.empty()) {
+    const std::size_t at = text.find(kHashKey);
+    if (at == std::string_view::npos) {
+      r.Error("/content_hash", "must follow \"bars\" as ,\"content_hash\":\"... (compact form)");
+    } else {
+      const std::string computed = HashText(text.substr(0, at + 1));
+      if (computed != result.content_hash) {
+        r.Error("/content_hash", "the file says " + result.content_hash +
+                                     " but its hashed bytes give " + computed);
+      }
+    }
+  }
+  result.problems = std::move(r.problems);
+  if (!HasErrors(result.problems)) result.document = std::move(doc);
+  return result;
+}
+
+}  // namespace rebarcell::formats

@@ -1,0 +1,219 @@
+// Plan JSON: write -> read -> write gives the same bytes and values; every problem comes with
+// its JSON pointer; the content hash is stable, ignores the report and changes with a waypoint.
+#include "core/formats/plan_json.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/geometry/random_generator.h"
+
+namespace rebarcell::formats {
+namespace {
+
+PlanDocument SampleDocument() {
+  geometry::RandomGenerator rng(42);
+  PlanDocument doc;
+  doc.cell_name = "default";
+  doc.cell_hash = "fnv1a64:00112233445566ff";
+  doc.cage_name = "rc1 \"beam\"\n";  // escapes
+  doc.cage_hash = "fnv1a64:aabbccddeeff0011";
+  doc.seed = 18446744073709551615ULL;  // largest uint64
+  doc.timing.speed_override = 0.5;
+  doc.timing.tie_dwell_s = 1.0;
+  for (int b = 0; b < 3; ++b) {
+    planning::BarPlan plan;
+    plan.bar = model::RebarId(10 + b);
+    plan.seed = rng.NextU64();
+    plan.status = b == 2 ? planning::PlanStatus::kNoTieConfiguration : planning::PlanStatus::kSuccess;
+    if (b == 2) {
+      plan.message = "tie 5 unreachable, q = [0.1, ...]";
+      plan.failed_tie = model::TieId(5);
+    }
+    const planning::SegmentKind kinds[] = {planning::SegmentKind::kTransport,
+                                           planning::SegmentKind::kTie};
+    for (planning::SegmentKind kind : kinds) {
+      if (b == 2) break;
+      planning::Segment seg;
+      seg.kind = kind;
+      seg.motion = kind == planning::SegmentKind::kTie ? planning::MotionKind::kFreeSpace
+                                                       : planning::MotionKind::kBarCarry;
+      if (kind == planning::SegmentKind::kTie) {
+        seg.tie = model::TieId(3 + b);
+        seg.robot = 2;
+        seg.tie_contact = true;
+        seg.bar_in_place = true;
+      } else {
+        seg.robot = 0;
+        seg.gripping = {0, 1};
+      }
+      for (int i = 0; i < 5; ++i) {
+        planning::Waypoint w;
+        for (int j = 0; j < planning::kCellDof; ++j) w.q[j] = rng.Uniform(-3.0, 3.0);
+        w.X_CellBar = geometry::RigidTransform::FromFixedAxisAngles(
+            rng.Uniform(-3, 3), rng.Uniform(-1.5, 1.5), rng.Uniform(-3, 3),
+            Eigen::Vector3d(rng.Uniform(0, 4), rng.Uniform(0, 2), 1e-20));
+        seg.waypoints.push_back(w);
+      }
+      plan.segments.push_back(seg);
+    }
+    std::array<kinematics::JointLimits, planning::kCellDof> limits{};
+    for (auto& l : limits) l = {-4.0, 4.0, 2.0, 5.0};
+    std::vector<std::optional<int>> dwell(plan.segments.size());
+    if (plan.segments.size() == 2) dwell[1] = 2;
+    const planning::TimedBarPlan timed =
+        planning::TimeParameterizeSegments(limits, plan.segments, dwell, doc.timing);
+    doc.bars.push_back(MakePlanJsonBar(plan, "M-" + std::to_string(b), timed, b == 1));
+  }
+  doc.report = {3, 2, 1, 1, false, 12.345, 20.5, 42.0, 1234.5};
+  return doc;
+}
+
+TEST(PlanJson, RoundTripGivesIdenticalBytesAndValues) {
+  const PlanDocument doc = SampleDocument();
+  const std::string text = WritePlanJson(doc);
+  const PlanReadResult read = ReadPlanJson(text);
+  for (const Problem& p : read.problems) ADD_FAILURE() << p.where << ": " << p.message;
+  ASSERT_TRUE(read.document);
+  EXPECT_EQ(WritePlanJson(*read.document), text);
+  EXPECT_EQ(read.content_hash, PlanContentHash(doc));
+  const PlanDocument& d = *read.document;
+  EXPECT_EQ(d.cage_name, doc.cage_name);
+  EXPECT_EQ(d.seed, doc.seed);
+  EXPECT_EQ(d.joint_names, doc.joint_names);
+  ASSERT_EQ(d.bars.size(), 3u);
+  for (std::size_t b = 0; b < 3; ++b) {
+    const PlanJsonBar& x = d.bars[b];
+    const PlanJsonBar& y = doc.bars[b];
+    EXPECT_EQ(x.bar, y.bar);
+    EXPECT_EQ(x.mark, y.mark);
+    EXPECT_EQ(x.status, y.status);
+    EXPECT_EQ(x.message, y.message);
+    EXPECT_EQ(x.seed, y.seed);
+    EXPECT_EQ(x.failed_tie, y.failed_tie);
+    EXPECT_EQ(x.reused, y.reused);
+    EXPECT_EQ(x.cycle_time_s, y.cycle_time_s);
+    ASSERT_EQ(x.segments.size(), y.segments.size());
+    for (std::size_t s = 0; s < x.segments.size(); ++s) {
+      const PlanJsonSegment& a = x.segments[s];
+      const PlanJsonSegment& c = y.segments[s];
+      EXPECT_EQ(a.kind, c.kind);
+      EXPECT_EQ(a.motion, c.motion);
+      EXPECT_EQ(a.tie, c.tie);
+      EXPECT_EQ(a.robot, c.robot);
+      EXPECT_EQ(a.gripping, c.gripping);
+      EXPECT_EQ(a.bar_in_place, c.bar_in_place);
+      EXPECT_EQ(a.tie_contact, c.tie_contact);
+      EXPECT_EQ(a.dwell_waypoint, c.dwell_waypoint);
+      ASSERT_EQ(a.waypoints.size(), c.waypoints.size());
+      for (std::size_t i = 0; i < a.waypoints.size(); ++i) {
+        EXPECT_EQ(a.waypoints[i].t_s, c.waypoints[i].t_s);
+        EXPECT_EQ(a.waypoints[i].q, c.waypoints[i].q);  // bit-exact doubles
+        EXPECT_EQ(a.waypoints[i].bar_xyz_m, c.waypoints[i].bar_xyz_m);
+        EXPECT_EQ(a.waypoints[i].bar_quat_wxyz, c.waypoints[i].bar_quat_wxyz);
+      }
+    }
+    ASSERT_EQ(x.tie_events.size(), y.tie_events.size());
+    for (std::size_t e = 0; e < x.tie_events.size(); ++e) {
+      EXPECT_EQ(x.tie_events[e].tie, y.tie_events[e].tie);
+      EXPECT_EQ(x.tie_events[e].t_s, y.tie_events[e].t_s);
+    }
+  }
+  EXPECT_EQ(d.bars[0].tie_events.size(), 1u);
+  EXPECT_EQ(d.report.bars_failed, 1);
+  EXPECT_EQ(d.report.planning_wall_s, 12.345);
+  EXPECT_EQ(d.report.ties_per_hour, 1234.5);
+}
+
+TEST(PlanJson, HashIsStableIgnoresReportAndChangesWithAWaypoint) {
+  PlanDocument doc = SampleDocument();
+  const std::string h = PlanContentHash(doc);
+  EXPECT_EQ(h.size(), 8u + 16u);
+  EXPECT_EQ(h.rfind("fnv1a64:", 0), 0u);
+  EXPECT_EQ(PlanContentHash(SampleDocument()), h);
+  doc.report.planning_wall_s = 99.0;  // wall clock: not hashed
+  doc.report.verified = true;
+  EXPECT_EQ(PlanContentHash(doc), h);
+  PlanDocument changed = doc;
+  changed.bars[1].segments[0].waypoints[3].q[17] =
+      std::nextafter(changed.bars[1].segments[0].waypoints[3].q[17], 10.0);
+  EXPECT_NE(PlanContentHash(changed), h);
+  changed = doc;
+  changed.bars[0].segments[1].waypoints[0].t_s += 1e-3;
+  EXPECT_NE(PlanContentHash(changed), h);
+  // The reader checks the stated hash against the bytes.
+  std::string text = WritePlanJson(doc);
+  const std::size_t at = text.find("\"mark\":\"M-1\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 12, "\"mark\":\"M-9\"");
+  const PlanReadResult read = ReadPlanJson(text);
+  EXPECT_FALSE(read.document);
+  ASSERT_EQ(read.problems.size(), 1u);
+  EXPECT_EQ(read.problems[0].where, "/content_hash");
+}
+
+bool HasProblemAt(const PlanReadResult& r, const std::string& where) {
+  return std::any_of(r.problems.begin(), r.problems.end(),
+                     [&](const Problem& p) { return p.where == where; });
+}
+
+TEST(PlanJson, ReportsEveryProblemWithItsPointer) {
+  std::string text = WritePlanJson(SampleDocument());
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const std::size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+  };
+  replace("\"version\":1", "\"version\":7");
+  replace("\"kind\":\"tie\"", "\"kind\":\"dance\"");
+  replace("\"robot\":3", "\"robot\":4");
+  replace("\"gripping\":[1,2]", "\"gripping\":[1,\"2\"]");
+  replace("\"unit\":\"rad\"", "\"unit\":\"deg\"");
+  replace("\"speed_override\":0.5", "\"speed_override\":1.5");
+  replace("\"quat_wxyz\":[", "\"quat_wxyz\":[2,");
+  replace("\"bars_total\":3", "\"bars_total\":-3");
+  const PlanReadResult r = ReadPlanJson(text);
+  EXPECT_FALSE(r.document);
+  for (const char* where : {"/version", "/bars/0/segments/1/kind", "/bars/0/segments/1/robot",
+                            "/bars/0/segments/0/gripping/1", "/joints/3/unit",
+                            "/timing/speed_override",
+                            "/bars/0/segments/0/waypoints/0/bar/quat_wxyz",
+                            "/report/bars_total", "/content_hash"}) {
+    EXPECT_TRUE(HasProblemAt(r, where)) << where;
+  }
+  for (const Problem& p : r.problems) {
+    EXPECT_FALSE(p.message.empty());
+    EXPECT_EQ(p.severity, Severity::kError);
+  }
+
+  // Missing members, wrong sizes, times going backwards.
+  text = WritePlanJson(SampleDocument());
+  replace("\"seed\":18446744073709551615,", "");
+  replace("\"q\":[", "\"q\":[0,");
+  replace("\"t_s\":", "\"t_s\":9");
+  replace("\"cage\":{\"name\"", "\"cage\":{\"nam\"");
+  const PlanReadResult r2 = ReadPlanJson(text);
+  EXPECT_FALSE(r2.document);
+  EXPECT_TRUE(HasProblemAt(r2, "/seed"));
+  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/0/waypoints/0/q"));
+  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/0/waypoints/1/t_s"));
+  EXPECT_TRUE(HasProblemAt(r2, "/cage/name"));
+
+  // Not JSON, not an object.
+  EXPECT_FALSE(ReadPlanJson("{\"format\":").problems.empty());
+  EXPECT_TRUE(HasProblemAt(ReadPlanJson("[]"), ""));
+  EXPECT_TRUE(HasProblemAt(ReadPlanJson("{}"), "/format"));
+}
+
+TEST(PlanJson, WriterRejectsNonFiniteAndMismatchedTiming) {
+  PlanDocument doc = SampleDocument();
+  doc.bars[0].segments[0].waypoints[0].q[0] = std::nan("");
+  EXPECT_THROW(WritePlanJson(doc), std::invalid_argument);
+  planning::BarPlan plan;
+  plan.segments.resize(1);
+  EXPECT_THROW(MakePlanJsonBar(plan, "", planning::TimedBarPlan{}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace rebarcell::formats
