@@ -34,6 +34,21 @@ std::string HashText(std::string_view bytes) {
   return buf;
 }
 
+// A JSON pointer reference token (RFC 6901): "~" -> "~0", "/" -> "~1".
+std::string PointerToken(std::string_view key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~') {
+      out += "~0";
+    } else if (c == '/') {
+      out += "~1";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 const char* JointUnit(int j) { return j % kRobotDof < 3 ? "m" : "rad"; }
 
 // ---- writer -------------------------------------------------------------------------------
@@ -598,7 +613,7 @@ PlanReadResult ReadPlanJson(std::string_view text) {
   json root;
   try {
     root = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
     result.problems.push_back({Severity::kError, "", std::string("not valid JSON: ") + e.what()});
     return result;
   }
@@ -608,13 +623,15 @@ PlanReadResult ReadPlanJson(std::string_view text) {
   }
   PlanDocument doc;
   std::string format;
+  const std::size_t before_format = r.problems.size();
   r.String(root, "", "format", format);
-  if (!format.empty() && format != kPlanFormatId) {
+  if (r.problems.size() == before_format && format != kPlanFormatId) {
     r.Error("/format", "expected \"" + std::string(kPlanFormatId) + "\", got \"" + format + "\"");
   }
   std::int64_t version = 0;
+  const std::size_t before_version = r.problems.size();
   r.Int(root, "", "version", version, 0, kMaxId);
-  if (version != 0 && version != kPlanFormatVersion) {
+  if (r.problems.size() == before_version && version != kPlanFormatVersion) {
     r.Error("/version", "version " + std::to_string(version) + " is not supported (expected " +
                             std::to_string(kPlanFormatVersion) + ")");
   }
@@ -682,9 +699,12 @@ PlanReadResult ReadPlanJson(std::string_view text) {
                                              "content_hash", "report"};
     bool known = false;
     for (const char* k : kKnown) known = known || key == k;
-    if (!known) r.Error("/" + key, "unknown member");
+    if (!known) r.Error("/" + PointerToken(key), "unknown member");
   }
-  if (!result.content_hash.empty()) {
+  if (root.contains("content_hash") && root["content_hash"].is_string() &&
+      result.content_hash.empty()) {
+    r.Error("/content_hash", "must not be empty");
+  } else if (!result.content_hash.empty()) {
     const std::size_t at = text.find(kHashKey);
     if (at == std::string_view::npos) {
       r.Error("/content_hash", "must follow \"bars\" as ,\"content_hash\":\"... (compact form)");

@@ -206,6 +206,60 @@ TEST(PlanJson, ReportsEveryProblemWithItsPointer) {
   EXPECT_TRUE(HasProblemAt(ReadPlanJson("{}"), "/format"));
 }
 
+TEST(PlanJson, EmptyHashWrongFormatAndOddKeysAreProblems) {
+  std::string text = WritePlanJson(SampleDocument());
+  const std::size_t at = text.find("\"content_hash\":\"fnv1a64:");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at + 16, 24, "");  // "content_hash":""
+  EXPECT_TRUE(HasProblemAt(ReadPlanJson(text), "/content_hash"));
+  text = WritePlanJson(SampleDocument());
+  text.replace(text.find("\"rebarcell.plan\""), 16, "\"\"");
+  text.replace(text.find("\"version\":1"), 11, "\"version\":0");
+  text.replace(0, 1, "{\"a/b~c\":1,");
+  const PlanReadResult r = ReadPlanJson(text);
+  EXPECT_TRUE(HasProblemAt(r, "/format"));
+  EXPECT_TRUE(HasProblemAt(r, "/version"));
+  EXPECT_TRUE(HasProblemAt(r, "/a~1b~0c"));  // RFC 6901 escaping
+}
+
+// Nothing crashes on input: every truncation, random byte changes (seeded), deep nesting.
+TEST(PlanJson, DamagedInputGivesProblemsNeverACrash) {
+  const std::string text = WritePlanJson(SampleDocument());
+  for (std::size_t n = 0; n < text.size(); n += 13) {
+    const PlanReadResult r = ReadPlanJson(std::string_view(text).substr(0, n));
+    EXPECT_FALSE(r.document) << "prefix " << n;
+    EXPECT_FALSE(r.problems.empty()) << "prefix " << n;
+  }
+  // A changed byte in the hashed part breaks the JSON, a check, or the content hash, so no
+  // document comes back; a change in the report may still read, but never crashes.
+  const std::size_t hashed_end = text.find(",\"content_hash\"");
+  ASSERT_NE(hashed_end, std::string::npos);
+  geometry::RandomGenerator rng(7);
+  int rejected = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string bad = text;
+    const std::size_t at = static_cast<std::size_t>(rng.NextU64() % hashed_end);
+    bad[at] = static_cast<char>(rng.NextU64() % 256);
+    if (bad == text) continue;
+    const PlanReadResult r = ReadPlanJson(bad);
+    EXPECT_FALSE(r.document) << "seed 7, trial " << trial << ", byte " << at;
+    EXPECT_FALSE(r.problems.empty()) << "seed 7, trial " << trial;
+    ++rejected;
+  }
+  EXPECT_GT(rejected, 250);
+  for (std::size_t at = hashed_end; at < text.size(); ++at) {
+    std::string bad = text;
+    bad[at] = 'x';
+    const PlanReadResult r = ReadPlanJson(bad);
+    if (!r.document) {
+      EXPECT_FALSE(r.problems.empty()) << "byte " << at;
+    }
+  }
+  const std::string deep = std::string(200000, '[') + std::string(200000, ']');
+  EXPECT_FALSE(ReadPlanJson(deep).problems.empty());
+  EXPECT_FALSE(ReadPlanJson(std::string(100000, '{')).problems.empty());
+}
+
 TEST(PlanJson, WriterRejectsNonFiniteAndMismatchedTiming) {
   PlanDocument doc = SampleDocument();
   doc.bars[0].segments[0].waypoints[0].q[0] = std::nan("");
