@@ -123,6 +123,16 @@ struct PlanReadResult {
   std::string content_hash;
 };
 
+// "fnv1a64:" + 16 hex digits: FNV-1a 64 over the bytes of a file as read (the convention for
+// PlanDocument::cell_hash and cage_hash: docs/formats/plan-json.md). Thread-safe.
+std::string FileContentHash(std::string_view bytes);
+
+// Why `doc` must not be turned into a program for the cell: the report does not say verified,
+// a bar did not plan (status other than success, or no segments), there are no bars, a bar id
+// repeats. Empty when it may be exported. Each problem has the JSON pointer of the offending
+// member. Thread-safe.
+std::vector<Problem> CheckPlanExportable(const PlanDocument& doc);
+
 // Reads a plan document; checks the format id and version, every member's type and range, the
 // sizes (27 joints, 3 / 4 pose numbers), unit quaternions (|q| within 1e-6 of 1), timestamps
 // non-decreasing, and that "content_hash" matches the bytes. Never throws on bad input.
