@@ -83,6 +83,7 @@ RunOutcome JobRunner::RunNext(const std::string& worker_id, const std::stop_toke
   PlanningResult result;
   try {
     PlanningRequest request;
+    request.cell_document = options_.cell_document;
     if (auto error = LoadPlanningRequest(store_, job, request)) {
       result.status = PlanningResult::Status::kFailed;
       result.error = *error;

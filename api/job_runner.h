@@ -15,6 +15,7 @@ namespace rebarcell::api {
 struct JobRunnerOptions {
   std::chrono::milliseconds lease{30000};      // lease duration per claim / renewal
   std::chrono::milliseconds heartbeat{10000};  // renewal period (< lease)
+  std::string cell_document;                   // the cell JSON planning jobs plan in
 };
 
 // What RunNext did.

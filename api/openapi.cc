@@ -301,7 +301,7 @@ std::string OpenApiDocument() {
       {{"200", {{"description", "Approved (after commit); the new ETag."}, {"content", JsonContent({{"type", "object"}, {"properties", {{"approval", Ref("Approval")}}}})}}},
        {"400", ProblemResponseObject("The id is not a positive integer.")},
        {"404", ProblemResponseObject("No such plan.")},
-       {"409", ProblemResponseObject("Conflict in the store.")},
+       {"409", ProblemResponseObject("The plan is not verified (some bar did not plan or failed the verifier; the detail names the first), or a conflict in the store.")},
        {"412", ProblemResponseObject("Stale If-Match: the body says who approved it and when, and the current ETag.")},
        {"428", ProblemResponseObject("If-Match is missing.")}},
       json::array({PathParam("plan", "plan id"), {{"name", "If-Match"}, {"in", "header"}, {"required", true}, {"schema", {{"type", "string"}}}}}));

@@ -1,18 +1,118 @@
 #include "api/planning_job.h"
 
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "core/formats/cage_json.h"
+#include "core/formats/cell_json.h"
+#include "core/formats/cage_plan_document.h"
+#include "core/planning/cage_planner.h"
+#include "core/planning/planning_scene.h"
+
 namespace rebarcell::api {
 
-PlanningResult RunPlanning(const PlanningRequest& /*request*/, const std::stop_token& stop,
-                           const std::function<void(const PlanningProgress&)>& /*progress*/) {
-  PlanningResult result;
-  if (stop.stop_requested()) {
-    result.status = PlanningResult::Status::kCancelled;
-    return result;
+namespace {
+
+using nlohmann::json;
+
+PlanningResult Failed(std::string error, bool retryable = false) {
+  PlanningResult r;
+  r.status = PlanningResult::Status::kFailed;
+  r.error = std::move(error);
+  r.retryable = retryable;
+  return r;
+}
+
+std::string ProblemsText(const std::vector<formats::Problem>& problems) {
+  std::string s;
+  for (std::size_t i = 0; i < problems.size() && i < 5; ++i) {
+    if (i) s += "; ";
+    s += (problems[i].where.empty() ? "" : problems[i].where + ": ") + problems[i].message;
   }
-  // No planner in this build (ARCHITECTURE.md §5; issues [P1]/[P2]). Never fake a plan.
-  result.status = PlanningResult::Status::kFailed;
-  result.error = kPlannerUnavailable;
-  result.retryable = false;
+  return s;
+}
+
+}  // namespace
+
+PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token& stop,
+                           const std::function<void(const PlanningProgress&)>& progress) {
+  if (stop.stop_requested()) {
+    PlanningResult r;
+    r.status = PlanningResult::Status::kCancelled;
+    return r;
+  }
+  if (request.cell_document.empty()) return Failed(kNoCellDescription);
+  formats::CellReadResult cell_read = formats::ReadCellJson(request.cell_document);
+  if (!cell_read.cell) return Failed("the server's cell description is invalid: " + ProblemsText(cell_read.problems));
+  formats::CageReadResult cage_read = formats::ReadCageJson(request.cage_document);
+  if (!cage_read.cage) return Failed("the cage version cannot be read: " + ProblemsText(cage_read.problems));
+
+  planning::CagePlanParams params;
+  const json p = json::parse(request.params_json, nullptr, false);
+  if (p.is_object()) {
+    if (p.contains("seed") && p["seed"].is_number_unsigned()) params.seed = p["seed"].get<std::uint64_t>();
+    if (p.contains("threads") && p["threads"].is_number_unsigned()) params.threads = p["threads"].get<int>();
+  }
+  auto cell = std::make_shared<const kinematics::CellModel>(std::move(*cell_read.cell));
+  const std::string cage_name = cage_read.cage->name;
+  std::optional<planning::PlanningScene> scene;
+  try {
+    scene.emplace(planning::MakePlanningScene(cell, std::move(*cage_read.cage)));
+  } catch (const std::exception& e) {
+    return Failed(std::string("the cage cannot be placed in the cell: ") + e.what());
+  }
+
+  // The planner runs on its own threads; progress is reported from this (the calling) thread.
+  std::atomic<std::int64_t> done{0}, total{0};
+  std::mutex current_mu;
+  std::string current;
+  std::stop_source planner_stop;
+  std::stop_callback forward(stop, [&] { planner_stop.request_stop(); });
+  planning::CagePlan plan;
+  std::atomic<bool> finished{false};
+  std::thread worker([&] {
+    plan = planning::PlanCage(*scene, params, planner_stop.get_token(),
+                              [&](std::size_t d, std::size_t t, const planning::BarResult& b) {
+                                done = static_cast<std::int64_t>(d);
+                                total = static_cast<std::int64_t>(t);
+                                std::lock_guard lock(current_mu);
+                                current = b.label;
+                              });
+    finished = true;
+  });
+  while (!finished) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (progress && total > 0) {
+      PlanningProgress pr;
+      pr.bars_done = done;
+      pr.bars_total = total;
+      {
+        std::lock_guard lock(current_mu);
+        pr.current_bar = current;
+      }
+      progress(pr);
+    }
+  }
+  worker.join();
+  if (!plan.error.empty()) return Failed(plan.error);
+  if (plan.cancelled || stop.stop_requested()) {
+    PlanningResult r;
+    r.status = PlanningResult::Status::kCancelled;
+    return r;
+  }
+
+  PlanningResult result;
+  const formats::PlanDocument doc =
+      formats::MakePlanDocument(plan, params, cell->description().name, formats::FileContentHash(request.cell_document),
+                                cage_name, formats::FileContentHash(request.cage_document));
+  result.plan_document = formats::WritePlanJson(doc);
+  result.report = formats::CagePlanReportJson(plan, cage_name);
+  for (const planning::BarResult& b : plan.bars) result.bars.push_back({b.bar, b.timed ? b.timed->ties : 0});
+  result.status = PlanningResult::Status::kSucceeded;
   return result;
 }
 

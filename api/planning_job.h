@@ -3,11 +3,10 @@
 // (api/job_runner.h) claims a "plan" job, loads its cage version and calls RunPlanning with a
 // stop token and a progress callback; the result is stored as an immutable plan.
 //
-// The planner (issues [P1]/[P2]) is not in this build yet, so RunPlanning reports an honest
-// failure instead of a plan. To plug it in, replace the body of RunPlanning in
-// api/planning_job.cc: parse `request.cage_document` with formats::ReadCageJson, call
-// planning::PlanCage(cell, cage, params, rng, stop, progress), write the plan document with the
-// plan JSON writer and fill PlanningResult (document, report, bars with their tie counts).
+// RunPlanning reads the cage version and the cell, runs the whole-cage planner
+// (core/planning/cage_planner.h) and writes the plan document (docs/formats/plan-json.md) and
+// its report. A plan in which some bars failed is still stored — its report says which and why,
+// and it cannot be approved (api/service_plans.cc refuses a plan whose report is not verified).
 
 #include <cstdint>
 #include <functional>
@@ -24,6 +23,7 @@ struct PlanningRequest {
   storage::CageVersionId cage_version;
   std::string cage_document;  // cage JSON of the version to plan
   std::string params_json;    // the job's parameters as given to POST /cages/{id}/plans
+  std::string cell_document;  // cell JSON (docs/formats/cell-json.md) the server runs with
 };
 
 // Progress as the planner reports it: bars planned of total, and the current bar.
@@ -46,9 +46,9 @@ struct PlanningResult {
   std::vector<storage::PlannedBar> bars;
 };
 
-// The message of the failure every planning job reports while the planner is absent.
-inline constexpr const char* kPlannerUnavailable =
-    "planner not available in this build: issue [P1]/[P2]";
+// The failure of a job when the server has no cell description (rebarcell-server --cell).
+inline constexpr const char* kNoCellDescription =
+    "the server has no cell description to plan in: start rebarcell-server with --cell FILE";
 
 // Runs the planner on one request. `stop` is requested when the job is cancelled or the server
 // shuts down: return kCancelled promptly. `progress` may be called from the calling thread

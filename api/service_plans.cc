@@ -225,6 +225,24 @@ Response Service::ApprovePlan(Context& c) {
   if (*if_match != current) {
     return stale(*plan, "the If-Match ETag is not the plan's current one (" + current + "): reload the plan and review it");
   }
+  {
+    // A plan drives real robots: only a plan whose every bar planned and passed the verifier can
+    // be approved.
+    const json report = json::parse(plan->report, nullptr, false);
+    if (!report.is_object() || !report.value("verified", false)) {
+      std::string detail = "plan " + std::to_string(*id) + " is not verified";
+      if (report.is_object() && report.contains("bars_failed")) {
+        detail += ": " + report["bars_failed"].dump() + " of " + report.value("bars_total", json(0)).dump() +
+                  " bars did not plan";
+        if (report.contains("failed") && report["failed"].is_array() && !report["failed"].empty()) {
+          const json& f = report["failed"][0];
+          detail += " (first: " + f.value("mark", std::string("?")) + ": " + f.value("reason", std::string("?")) + ")";
+        }
+      }
+      return ProblemResponse(409, "not-verified", "Conflict", detail + "; it cannot be approved",
+                             {{"/report/verified", "must be true"}});
+    }
+  }
   auto approval = store_.ApprovePlan(plan->id, plan->content_hash, c.principal.name);
   if (!approval) {
     const auto code = approval.error().code;

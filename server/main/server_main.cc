@@ -210,6 +210,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "rebarcell-server: WARNING --dev-open: requests without a token act with every role. Local demos only.\n");
   }
   api::Service service(*store, service_options);
+  runner_options.cell_document = service_options.cell_document;
   api::JobRunner runner(*store, service.metrics(), runner_options);
   server::Server http(options, service);
   try {

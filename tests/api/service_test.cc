@@ -34,7 +34,7 @@ class ServiceTest : public ApiFixture {
     storage::NewPlan p;
     p.cage_version = cage.latest.id;
     p.document = "{\"test_fixture_plan\":true}";
-    p.report = "{\"note\":\"inserted by the test\"}";
+    p.report = "{\"note\":\"inserted by the test\",\"verified\":true}";
     for (int i = 0; i < bars; ++i) p.bars.push_back({model::RebarId(i), ties});
     return store_->InsertPlan(p).value();
   }
@@ -150,7 +150,7 @@ TEST_F(ServiceTest, PlanningJobFailsHonestlyUntilThePlannerExists) {
   r = Call("GET", "/api/v1/jobs/" + std::to_string(job["id"].get<int>()), viewer_);
   ASSERT_EQ(r.status, 200);
   EXPECT_EQ(Json(r)["state"], "failed");
-  EXPECT_EQ(Json(r)["error"], kPlannerUnavailable);
+  EXPECT_EQ(Json(r)["error"], kNoCellDescription) << "this runner was made without a cell";
   EXPECT_EQ(Json(r)["plan_id"], nullptr);
   EXPECT_EQ(runner.RunNext("test-worker", never.get_token()), RunOutcome::kIdle);
   // Cancelling a finished job is a conflict; a queued one is cancelled at once.
@@ -167,6 +167,21 @@ TEST_F(ServiceTest, PlanningJobFailsHonestlyUntilThePlannerExists) {
   EXPECT_NE(r.body.find("rebarcell_jobs{state=\"failed\"} 1"), std::string::npos) << r.body;
   EXPECT_NE(r.body.find("rebarcell_jobs{state=\"cancelled\"} 1"), std::string::npos);
   EXPECT_NE(r.body.find("rebarcell_planning_duration_seconds_count{outcome=\"failed\"} 1"), std::string::npos);
+}
+
+TEST_F(ServiceTest, AnUnverifiedPlanCannotBeApproved) {
+  const auto cage = MakeCage();
+  storage::NewPlan p;
+  p.cage_version = cage.latest.id;
+  p.document = "{\"test_fixture_plan\":true}";
+  p.report = R"({"verified":false,"bars_total":3,"bars_failed":1,"failed":[{"bar":2,"mark":"A-1","reason":"no_place_configuration: ..."}]})";
+  const auto plan = store_->InsertPlan(p).value();
+  const std::string base = "/api/v1/plans/" + std::to_string(plan.id.value());
+  auto r = Call("POST", base + "/approve", engineer_, "", {{"If-Match", "\"" + plan.content_hash + "\""}});
+  ASSERT_EQ(r.status, 409) << r.body;
+  const std::string detail = Json(r)["detail"];
+  EXPECT_NE(detail.find("not verified: 1 of 3 bars did not plan (first: A-1: no_place_configuration"), std::string::npos) << detail;
+  EXPECT_TRUE(Json(Call("GET", base, viewer_))["approval"].is_null());
 }
 
 TEST_F(ServiceTest, ApprovalNeedsTheCurrentETag) {

@@ -22,6 +22,7 @@ using testing::json;
 using testing::TempDir;
 
 const std::string kBinary = std::string(REBARCELL_BINARY_DIR) + "/bin/rebarcell-server";
+const std::string kCell = std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json";
 
 // The server as a child process; killed with SIGKILL by the test.
 class ServerProcess {
@@ -39,6 +40,7 @@ class ServerProcess {
       const std::string w = std::to_string(workers);
       execl(kBinary.c_str(), kBinary.c_str(), "--db", db.c_str(), "--port", "0", "--port-file", port_file.c_str(),
             "--workers", w.c_str(), "--access-log", "off", "--lease-ms", "2000", "--rescue-ms", "200",
+            "--cell", kCell.c_str(),
             static_cast<char*>(nullptr));
       _exit(127);
     }
@@ -94,7 +96,7 @@ Fixture Prepare(const std::string& db, int extra_plans) {
     storage::NewPlan p;
     p.cage_version = cage.latest.id;
     p.document = "{\"test_fixture_plan\":" + std::to_string(i) + "}";
-    p.report = "{}";
+    p.report = "{\"verified\":true}";  // a fixture: approvable
     p.bars.push_back({model::RebarId(0), 1000000});
     return store->InsertPlan(p).value();
   };
@@ -247,7 +249,8 @@ TEST(CrashTest, AJobRunningWhenTheServerIsKilledIsRequeuedAndThenRuns) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   EXPECT_EQ(j["state"], "failed") << j.dump();
-  EXPECT_EQ(j["error"], api::kPlannerUnavailable) << "the honest outcome until the planner lands";
+  // The fixture's cage document is "{}": the real planner refuses it, saying why.
+  EXPECT_EQ(j["error"].get<std::string>().rfind("the cage version cannot be read", 0), 0u) << j.dump();
   EXPECT_EQ(j["attempts"], 2);
 }
 

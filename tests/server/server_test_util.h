@@ -302,7 +302,7 @@ class ServerFixture : public ::testing::Test {
     storage::NewPlan p;
     p.cage_version = cage.latest.id;
     p.document = "{\"test_fixture_plan\":" + std::to_string(cage.id.value()) + "}";
-    p.report = "{}";
+    p.report = "{\"verified\":true}";  // a fixture: approvable
     for (int i = 0; i < bars; ++i) p.bars.push_back({model::RebarId(i), ties_per_bar});
     auto plan = store_->InsertPlan(p).value();
     EXPECT_TRUE(store_->ApprovePlan(plan.id, plan.content_hash, "test").ok());

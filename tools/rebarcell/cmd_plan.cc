@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -16,6 +18,8 @@
 #include "core/planning/bar_planner.h"
 #include "core/planning/bar_task.h"
 #include "core/planning/cage_planner.h"
+#include "core/formats/cage_json.h"
+#include "core/formats/cage_plan_document.h"
 #include "core/planning/planning_scene.h"
 #include "core/planning/verifier.h"
 #include "tools/rebarcell/cage_files.h"
@@ -283,7 +287,7 @@ int RunPlanBar(const Args& args) {
 
 constexpr const char* kPlanUsage =
     "usage: rebarcell plan CAGE [--cell FILE] [--threads N] [--seed S] [--attempts N]\n"
-    "                      [--report report.json] [--json]\n"
+    "                      [-o plan.json] [--report report.json] [--json]\n"
     "  CAGE       a reference cage name rc1..rc6, or a cage JSON / IFC file with an\n"
     "             installation order, grips and ties (supplementary data)\n"
     "  --threads  worker threads (default: every hardware thread); the plan does not depend on it\n"
@@ -291,50 +295,30 @@ constexpr const char* kPlanUsage =
     "  --attempts seeds tried per bar before it is reported failed (default 3)\n"
     "  --report   write the report as JSON (bars_total, bars_planned, bars_failed, bars_reused,\n"
     "             verified, planning_wall_s, cycle_time_s, ties_per_hour, per-bar status)\n"
+    "  -o         write the plan (docs/formats/plan-json.md): every bar, failed ones with why\n"
     "  --json     print the report JSON instead of the per-bar lines\n"
     "  Exit 0 when every bar planned and verified, 1 when some did not (the report says which\n"
     "  and why), 2 on wrong usage.\n"
-    "  Writing the plan file (-o plan.json, docs/formats/plan-json.md) is not wired in yet.\n";
+    "";
 
-json ReportJson(const planning::CagePlan& plan, const std::string& cage_name) {
-  const planning::CagePlanReport& r = plan.report;
-  json bars = json::array();
-  for (const planning::BarResult& b : plan.bars) {
-    json j = {{"bar", b.bar.value()},
-              {"mark", b.label},
-              {"status", b.planned() ? "success" : std::string(planning::ToString(b.plan.status))},
-              {"verified", b.planned()},
-              {"attempts", b.attempts},
-              {"planning_s", b.planning_s}};
-    if (!b.planned()) j["reason"] = b.FailureReason();
-    if (b.timed) {
-      j["cycle_time_s"] = b.timed->cycle_time_s;
-      j["ties"] = b.timed->ties;
-    }
-    bars.push_back(std::move(j));
+// FNV-1a of the bytes the plan was made from (docs/formats/plan-json.md): the file as read, or
+// for a reference cage given by name the cage JSON of the generated cage.
+std::string SourceHash(const std::string& arg, const model::Cage* generated) {
+  if (generated != nullptr) return formats::FileContentHash(formats::WriteCageJson(*generated));
+  std::ifstream in(arg, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return formats::FileContentHash(bytes);
+}
+
+bool IsReferenceName(const std::string& arg) {
+  for (const std::string& n : model::ReferenceCageNames()) {
+    if (n == arg) return true;
   }
-  return {{"cage", cage_name},
-          {"seed", plan.seed},
-          {"bars_total", r.bars_total},
-          {"bars_planned", r.bars_planned},
-          {"bars_failed", r.bars_failed},
-          {"bars_reused", r.bars_reused},
-          {"reuse", "not implemented yet: every bar is planned on its own"},
-          {"verified", r.verified},
-          {"planning_wall_s", r.planning_wall_s},
-          {"planning_cpu_s", r.planning_cpu_s},
-          {"bar_time_s", {{"median", r.bar_time_median_s}, {"p95", r.bar_time_p95_s}, {"max", r.bar_time_max_s}}},
-          {"threads", r.threads},
-          {"cycle_time_s", r.cycle_time_s},
-          {"tying_time_s", r.tying_time_s},
-          {"ties", r.ties},
-          {"ties_per_hour", r.ties_per_hour},
-          {"gantry_path_m", {r.gantry_path_m[0], r.gantry_path_m[1], r.gantry_path_m[2]}},
-          {"bars", bars}};
+  return false;
 }
 
 int RunPlan(const Args& args) {
-  std::string cage_arg, report_path;
+  std::string cage_arg, report_path, plan_path;
   std::string cell_path = std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json";
   planning::CagePlanParams params;
   bool as_json = false;
@@ -358,13 +342,10 @@ int RunPlan(const Args& args) {
       if (a == "--threads") params.threads = static_cast<int>(n);
       if (a == "--seed") params.seed = n;
       if (a == "--attempts") params.attempts_per_bar = static_cast<int>(n);
-    } else if (a == "--cell" || a == "--report") {
+    } else if (a == "--cell" || a == "--report" || a == "-o") {
       auto v = value();
       if (!v) return 2;
-      (a == "--cell" ? cell_path : report_path) = *v;
-    } else if (a == "-o") {
-      std::fprintf(stderr, "rebarcell plan: writing the plan file (-o) is not wired in yet; use --report\n");
-      return 2;
+      (a == "--cell" ? cell_path : a == "-o" ? plan_path : report_path) = *v;
     } else if (a == "--json") {
       as_json = true;
     } else if (a == "--help" || a == "-h") {
@@ -389,6 +370,8 @@ int RunPlan(const Args& args) {
   std::optional<model::Cage> cage = LoadCageArg("plan", cage_arg);
   if (!cage) return 1;
   const std::string cage_name = cage->name;
+  const std::string cage_hash = SourceHash(cage_arg, IsReferenceName(cage_arg) ? &*cage : nullptr);
+  const std::string cell_hash = SourceHash(cell_path, nullptr);
   const planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
   const planning::CagePlan plan = planning::PlanCage(
       scene, params, {}, [&](std::size_t done, std::size_t total, const planning::BarResult& b) {
@@ -401,7 +384,17 @@ int RunPlan(const Args& args) {
     std::fprintf(stderr, "rebarcell plan: %s\n", plan.error.c_str());
     return 1;
   }
-  const json report = ReportJson(plan, cage_name);
+  const json report = json::parse(formats::CagePlanReportJson(plan, cage_name));
+  if (!plan_path.empty()) {
+    const formats::PlanDocument doc =
+        formats::MakePlanDocument(plan, params, cell->description().name, cell_hash, cage_name, cage_hash);
+    std::ofstream f(plan_path, std::ios::binary);
+    f << formats::WritePlanJson(doc);
+    if (!f) {
+      std::fprintf(stderr, "rebarcell plan: cannot write %s\n", plan_path.c_str());
+      return 1;
+    }
+  }
   if (!report_path.empty()) {
     std::ofstream f(report_path);
     f << report.dump(1) << "\n";
@@ -415,11 +408,94 @@ int RunPlan(const Args& args) {
   return plan.report.verified ? 0 : 1;
 }
 
-int RunVerify(const Args&) {
-  std::fprintf(stderr,
-               "rebarcell verify: not implemented yet (issue [P2]: plan files of whole cages; "
-               "plan-bar verifies its own plan)\n");
-  return 2;
+constexpr const char* kVerifyUsage =
+    "usage: rebarcell verify CAGE PLAN [--cell FILE]\n"
+    "  Re-checks every bar of the plan file PLAN (docs/formats/plan-json.md) against CAGE in the\n"
+    "  cell with the independent verifier: collisions along every motion at 5 mm / 1 deg, joint\n"
+    "  and gantry limits and order, grips held, the bar at its place, every tie reached.\n"
+    "  Exit 0 only when every bar of the cage's order is in the plan, planned, and passes; 1 with\n"
+    "  the violations otherwise; 2 on wrong usage.\n";
+
+int RunVerify(const Args& args) {
+  std::vector<std::string> positional;
+  std::string cell_path = std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json";
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--cell" && i + 1 < args.size()) {
+      cell_path = args[++i];
+    } else if (args[i] == "--help" || args[i] == "-h") {
+      std::fputs(kVerifyUsage, stdout);
+      return 0;
+    } else if (!args[i].empty() && args[i][0] == '-') {
+      std::fprintf(stderr, "rebarcell verify: unknown option '%s'\n%s", args[i].c_str(), kVerifyUsage);
+      return 2;
+    } else {
+      positional.push_back(args[i]);
+    }
+  }
+  if (positional.size() != 2) {
+    std::fputs(kVerifyUsage, stderr);
+    return 2;
+  }
+  auto cell = LoadCellArg("verify", cell_path);
+  if (!cell) return 1;
+  std::optional<model::Cage> cage = LoadCageArg("verify", positional[0]);
+  if (!cage) return 1;
+  std::ifstream in(positional[1], std::ios::binary);
+  if (!in) {
+    std::fprintf(stderr, "rebarcell verify: cannot read %s\n", positional[1].c_str());
+    return 1;
+  }
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  formats::PlanReadResult read = formats::ReadPlanJson(text);
+  if (!read.document) {
+    std::fprintf(stderr, "rebarcell verify: %s is not a valid plan file:\n", positional[1].c_str());
+    for (const auto& p : read.problems) std::fprintf(stderr, "  %s: %s\n", p.where.c_str(), p.message.c_str());
+    return 1;
+  }
+  const formats::PlanDocument& doc = *read.document;
+  const std::string cage_hash = SourceHash(positional[0], IsReferenceName(positional[0]) ? &*cage : nullptr);
+  int problems = 0;
+  if (!doc.cage_hash.empty() && doc.cage_hash != cage_hash) {
+    std::printf("cage: the plan was made for cage '%s' with hash %s, this cage has %s\n", doc.cage_name.c_str(),
+                doc.cage_hash.c_str(), cage_hash.c_str());
+    ++problems;
+  }
+  const planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
+  collision::QueryContext context(*scene.world);
+  std::map<std::int64_t, const formats::PlanJsonBar*> by_id;
+  for (const formats::PlanJsonBar& b : doc.bars) by_id[b.bar.value()] = &b;
+  std::size_t passed = 0, total = 0;
+  const auto& order = scene.cage.supplementary ? scene.cage.supplementary->installation_order
+                                               : std::vector<model::RebarId>{};
+  for (model::RebarId id : order) {
+    ++total;
+    const model::Rebar* rebar = scene.cage.FindBar(id);
+    const std::string label = rebar != nullptr ? rebar->label() : "#" + std::to_string(id.value());
+    auto it = by_id.find(id.value());
+    if (it == by_id.end()) {
+      std::printf("%s: not in the plan\n", label.c_str());
+      ++problems;
+      continue;
+    }
+    const planning::BarPlan bar_plan = formats::BarPlanFromDocument(*it->second);
+    if (!bar_plan.ok()) {
+      std::printf("%s: not planned (%s): %s\n", label.c_str(), std::string(planning::ToString(bar_plan.status)).c_str(),
+                  bar_plan.message.c_str());
+      ++problems;
+      continue;
+    }
+    const planning::Verdict v = planning::VerifyBarPlan(*scene.cell, *scene.world, context, scene.cage, bar_plan);
+    if (v.ok) {
+      ++passed;
+      std::printf("%s: ok (%lld states, %lld motions checked)\n", label.c_str(),
+                  static_cast<long long>(v.states_checked), static_cast<long long>(v.edges_checked));
+    } else {
+      ++problems;
+      std::printf("%s: FAILED\n%s", label.c_str(), planning::DescribeVerdict(v).c_str());
+    }
+  }
+  std::printf("%zu of %zu bars pass the verifier%s\n", passed, total, problems ? "" : "; the plan is verified");
+  return problems == 0 && total > 0 ? 0 : 1;
 }
 
 }  // namespace rebarcell::cli
