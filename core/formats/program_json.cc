@@ -37,6 +37,7 @@ class Builder {
     out.cycle_time_s = b.cycle_time_s;
     state_ = {};
     placed_ = false;
+    to_tie_.clear();
     const PlanJsonWaypoint& first = b.segments.front().waypoints.front();
     state_.xyz_m = first.bar_xyz_m;
     state_.quat_wxyz = first.bar_quat_wxyz;
@@ -44,6 +45,12 @@ class Builder {
     steps_ = &out.steps;
     for (std::size_t s = 0; s < b.segments.size(); ++s) {
       Segment(b.segments[s], ptr + "/segments/" + std::to_string(s));
+    }
+    for (model::TieId tie : to_tie_) {
+      if (std::find(state_.tied.begin(), state_.tied.end(), tie) == state_.tied.end()) {
+        Error(ptr + "/segments", "tie " + std::to_string(tie.value()) +
+                                     " is never made: none of its tie segments has a dwell");
+      }
     }
     if (!state_.held_by.empty()) {
       Error(ptr + "/segments", "bar " + std::to_string(b.bar.value()) + " ends with robot " +
@@ -72,6 +79,12 @@ class Builder {
       const double t = seg.waypoints[i].t_s + (i == from ? t_shift_first : 0.0);
       st.t_s.push_back(t);
       st.q.push_back(seg.waypoints[i].q);
+      // A dwell that is not a tie here: the cell stands still for it (the sample repeats).
+      if (seg.dwell_waypoint && static_cast<std::size_t>(*seg.dwell_waypoint) == i &&
+          !splitting_ && i + 1 < to && seg.dwell_s > 0.0) {
+        st.t_s.push_back(t + seg.dwell_s);
+        st.q.push_back(seg.waypoints[i].q);
+      }
     }
     st.t_start_s = st.t_s.front();
     st.t_end_s = st.t_s.back();
@@ -109,7 +122,19 @@ class Builder {
       Tool(ProgramStepKind::kOpenGripper, *seg.robot, std::nullopt, seg.waypoints.front().t_s,
            0.0);
     }
-    if (seg.kind == planning::SegmentKind::kTie && seg.dwell_waypoint && seg.tie) {
+    if (seg.kind == planning::SegmentKind::kTie && seg.tie && seg.tie_contact) {
+      if (std::find(to_tie_.begin(), to_tie_.end(), *seg.tie) == to_tie_.end()) {
+        to_tie_.push_back(*seg.tie);
+      }
+    }
+    // The tie is made once, at the first dwell of a segment in which the tool may touch it;
+    // other dwells (a second segment at the same tie, a free move towards it) are waits.
+    const bool tie_here =
+        seg.kind == planning::SegmentKind::kTie && seg.dwell_waypoint && seg.tie &&
+        seg.tie_contact &&
+        std::find(state_.tied.begin(), state_.tied.end(), *seg.tie) == state_.tied.end();
+    splitting_ = tie_here;
+    if (tie_here) {
       if (!seg.robot) return Error(ptr + "/robot", "a tie segment needs its (tying) robot");
       const std::size_t d = static_cast<std::size_t>(*seg.dwell_waypoint);
       Move(seg, 0, d + 1, 0.0);
@@ -143,6 +168,8 @@ class Builder {
   std::vector<Problem>& problems_;
   ProgramBarState state_;
   bool placed_ = false;
+  bool splitting_ = false;  // the current segment is split at its dwell by a tie step
+  std::vector<model::TieId> to_tie_;  // ties of the bar's tie segments with tie contact
   std::vector<ProgramStep>* steps_ = nullptr;
 };
 

@@ -99,7 +99,9 @@ struct ProgramBuildResult {
 // a bar that ends with a gripper still closed. Derivation (docs/formats/program-json.md): each
 // plan segment becomes a move step; a `grasp` segment is followed by close_gripper for each of
 // its gripping robots (else its robot); a `release` segment is preceded by open_gripper for its
-// robot; a `tie` segment with a dwell waypoint is split there by a tie step lasting the dwell.
+// robot; the first `tie` segment of a tie with tie contact and a dwell waypoint is split there by
+// a tie step lasting the dwell (later dwells at the same tie are waits). A tie whose segments
+// have no dwell is refused.
 // Thread-safe (pure function).
 ProgramBuildResult MakeProgram(const PlanDocument& plan);
 

@@ -193,6 +193,44 @@ TEST(ProgramJson, RefusesUnverifiedFailedAndInconsistentPlans) {
   EXPECT_TRUE(HasProblemAt(MakeProgram(plan).problems, "/bars"));
 }
 
+TEST(ProgramJson, EachTieIsMadeOnceAndAnUnmadeTieIsRefused) {
+  // The planner may give several segments of one tie a dwell (the way in, the way out, the free
+  // move towards it): the tie is made once, the other dwells are waits (a repeated sample).
+  PlanDocument plan = MakeTestPlanDocument(Cell(), Ids({0}));
+  PlanJsonBar& bar = plan.bars[0];
+  ASSERT_EQ(bar.segments[4].kind, planning::SegmentKind::kTie);
+  bar.segments.insert(bar.segments.begin() + 5, bar.segments[4]);  // tie 100 twice
+  bar.segments.insert(bar.segments.begin() + 4, bar.segments[4]);
+  bar.segments[4].tie_contact = false;  // a free move towards tie 100, with a dwell
+  // Keep the times non-decreasing: shift everything after the original tie segment.
+  double shift = 0.0;
+  for (std::size_t s = 5; s < bar.segments.size(); ++s) {
+    if (s == 5 || s == 6) shift += bar.segments[4].waypoints.back().t_s + bar.segments[4].dwell_s -
+                                   bar.segments[4].waypoints.front().t_s;
+    for (PlanJsonWaypoint& w : bar.segments[s].waypoints) w.t_s += shift;
+  }
+  const ProgramBuildResult r = MakeProgram(plan);
+  for (const Problem& p : r.problems) ADD_FAILURE() << p.where << ": " << p.message;
+  ASSERT_TRUE(r.program);
+  std::vector<model::TieId> ties;
+  std::size_t repeats = 0;
+  for (const ProgramStep& s : r.program->bars[0].steps) {
+    if (s.kind == ProgramStepKind::kTie) ties.push_back(*s.tie);
+    for (std::size_t i = 1; i < s.q.size(); ++i) {
+      if (s.q[i] == s.q[i - 1] && s.t_s[i] > s.t_s[i - 1]) ++repeats;
+    }
+  }
+  EXPECT_EQ(ties, (std::vector<model::TieId>{model::TieId(100), model::TieId(101)}));
+  EXPECT_EQ(repeats, 2u);  // the free move's dwell and the second segment's dwell at tie 100
+
+  plan = MakeTestPlanDocument(Cell(), Ids({0}));
+  plan.bars[0].segments[5].dwell_waypoint.reset();  // tie 101 never dwells
+  const ProgramBuildResult r2 = MakeProgram(plan);
+  EXPECT_FALSE(r2.program);
+  ASSERT_TRUE(HasProblemAt(r2.problems, "/bars/0/segments"));
+  EXPECT_NE(r2.problems[0].message.find("tie 101"), std::string::npos) << r2.problems[0].message;
+}
+
 TEST(ProgramJson, ReaderReportsEveryProblemWithItsPointer) {
   const ProgramBuildResult built = MakeProgram(MakeTestPlanDocument(Cell(), Ids({0, 1})));
   ASSERT_TRUE(built.program);
