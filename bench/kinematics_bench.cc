@@ -1,6 +1,7 @@
 // Kinematics benchmark (bench/kinematics.md): FK, analytic IK with all solutions, one full
 // workspace sample, and KDL's ChainIkSolverPos_LMA on the same 10 000 reachable poses, side by
 // side in one run; prints the KDL / analytic time ratio and both success rates at the end.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -134,6 +135,44 @@ void BM_OpwIkAllSolutionsNoCheck(benchmark::State& state) {
 }
 BENCHMARK(BM_OpwIkAllSolutionsNoCheck);
 
+// The 8 (at most) base solutions without their +-2 pi variants (IkOptions::
+// include_2pi_variants = false): for callers that do not need the variants. Not the headline:
+// it computes less than "all solutions".
+void BM_OpwIkNoVariantsNoCheck(benchmark::State& state) {
+  const auto& poses = Poses();
+  const kinematics::OpwArm& arm = Cell().opw_arm(0);
+  const ArmQ seed = NominalSeed();
+  kinematics::IkOptions options;
+  options.include_2pi_variants = false;
+  kinematics::IkResult result;
+  result.solutions.reserve(64);
+  std::size_t i = 0;
+  long solves = 0, solutions = 0;
+  for (auto _ : state) {
+    kinematics::SolveOpwIk(arm, poses.X[i], seed, options, result);
+    benchmark::DoNotOptimize(result.solutions.data());
+    ++solves;
+    solutions += static_cast<long>(result.solutions.size());
+    i = (i + 1) % poses.X.size();
+  }
+  state.counters["solutions_per_pose"] = static_cast<double>(solutions) / std::max(1L, solves);
+}
+BENCHMARK(BM_OpwIkNoVariantsNoCheck);
+
+// The convenience overload that returns a fresh IkResult (one allocation per solve).
+void BM_OpwIkAllSolutionsFreshResult(benchmark::State& state) {
+  const auto& poses = Poses();
+  const kinematics::OpwArm& arm = Cell().opw_arm(0);
+  const ArmQ seed = NominalSeed();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const kinematics::IkResult result = kinematics::SolveOpwIk(arm, poses.X[i], seed);
+    benchmark::DoNotOptimize(result.solutions.data());
+    i = (i + 1) % poses.X.size();
+  }
+}
+BENCHMARK(BM_OpwIkAllSolutionsFreshResult);
+
 void BM_WorkspaceSample(benchmark::State& state) {
   // One full seed-style sample: robot 1 at a TCP pointing down over the table, others still.
   const kinematics::CellModel& cell = Cell();
@@ -224,8 +263,21 @@ void BM_KdlLmaIk(benchmark::State& state) {
   state.counters["within_limits_rate"] = static_cast<double>(in_limits) / std::max(1L, solves);
 }
 // Each iteration is one solve over the cycled pose set; enough iterations to cover all 10 000.
-BENCHMARK(BM_KdlLmaIk)->Iterations(kNumPoses);
-BENCHMARK(BM_OpwIkAllSolutionsNoCheck)->Name("BM_OpwIkAllSolutions_SamePoses")->Iterations(kNumPoses);
+// Three rounds, each KDL then the analytic solver (all solutions, the headline; and without the
+// 2 pi variants), so that every ratio is measured side by side.
+constexpr int kRounds = 3;
+void RegisterSideBySide() {
+  for (int r = 1; r <= kRounds; ++r) {
+    const std::string tag = "/round:" + std::to_string(r);
+    benchmark::RegisterBenchmark(("BM_KdlLmaIk" + tag).c_str(), BM_KdlLmaIk)->Iterations(kNumPoses);
+    // The analytic solver takes ~1 us: ten passes over the same 10 000 poses (the time per
+    // solve is averaged over 100 000 solves, less exposed to a preemption).
+    benchmark::RegisterBenchmark(("BM_OpwIkAllSolutions_SamePoses" + tag).c_str(), BM_OpwIkAllSolutionsNoCheck)
+        ->Iterations(10 * kNumPoses);
+    benchmark::RegisterBenchmark(("BM_OpwIkNoVariants_SamePoses" + tag).c_str(), BM_OpwIkNoVariantsNoCheck)
+        ->Iterations(10 * kNumPoses);
+  }
+}
 #endif
 
 // Remembers each benchmark's time per iteration and counters, for the summary.
@@ -252,6 +304,9 @@ class Recorder : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef REBARCELL_HAVE_KDL
+  RegisterSideBySide();
+#endif
   benchmark::Initialize(&argc, argv);
   Recorder rec;
 #ifdef REBARCELL_HAVE_KDL
@@ -288,11 +343,16 @@ int main(int argc, char** argv) {
   std::printf("\nSummary (%d reachable poses from seeded random in-limit configurations, seed %llu):\n",
               kNumPoses, static_cast<unsigned long long>(kSeed));
   const auto* opw = find("BM_OpwIkAllSolutionsNoCheck");
+  const auto* novar = find("BM_OpwIkNoVariantsNoCheck");
   const auto* opw_checked = find("BM_OpwIkAllSolutions/");
   if (!opw_checked) opw_checked = find("BM_OpwIkAllSolutions");
   if (opw) {
     std::printf("  analytic IK, all solutions: %.3f us per solve (CPU %.3f us)\n", opw->ns / 1000.0,
                 opw->cpu_ns / 1000.0);
+  }
+  if (novar) {
+    std::printf("  analytic IK, base solutions only (no 2 pi variants, %.2f per pose): %.3f us per solve (CPU %.3f us)\n",
+                novar->counters.at("solutions_per_pose"), novar->ns / 1000.0, novar->cpu_ns / 1000.0);
   }
   if (opw_checked && opw_checked->counters.count("success_rate")) {
     std::printf("  analytic IK success rate: %.4f (solutions per pose %.2f)\n",
@@ -300,8 +360,7 @@ int main(int argc, char** argv) {
                 opw_checked->counters.at("solutions_per_pose"));
   }
 #ifdef REBARCELL_HAVE_KDL
-  const auto* kdl = find("BM_KdlLmaIk");
-  const auto* same = find("BM_OpwIkAllSolutions_SamePoses");
+  const auto* kdl = find("BM_KdlLmaIk/round:1");
   if (kdl) {
     std::printf("  KDL ChainIkSolverPos_LMA (one solution): %.3f us per solve, success (converged) "
                 "rate %.4f, within 1e-4 m and 1e-3 rad %.4f, converged and within joint limits "
@@ -310,10 +369,34 @@ int main(int argc, char** argv) {
                 kdl->counters.at("accurate_rate"), kdl->counters.at("within_limits_rate"),
                 kdl->counters.at("max_dp_m"), kdl->counters.at("max_dr_rad"));
   }
-  if (kdl && same) {
-    std::printf("  ratio KDL / analytic time per solve (same 10 000 poses, same run): %.1fx wall, "
-                "%.1fx CPU\n",
-                kdl->ns / same->ns, kdl->cpu_ns / same->cpu_ns);
+  // Per round: KDL and the analytic solver back to back on the same poses.
+  std::vector<double> wall, cpu, wall_nv, cpu_nv;
+  for (int r = 1; r <= kRounds; ++r) {
+    const std::string tag = "/round:" + std::to_string(r);
+    const auto* k = find("BM_KdlLmaIk" + tag);
+    const auto* a = find("BM_OpwIkAllSolutions_SamePoses" + tag);
+    const auto* b = find("BM_OpwIkNoVariants_SamePoses" + tag);
+    if (!k || !a || !b) continue;
+    wall.push_back(k->ns / a->ns);
+    cpu.push_back(k->cpu_ns / a->cpu_ns);
+    wall_nv.push_back(k->ns / b->ns);
+    cpu_nv.push_back(k->cpu_ns / b->cpu_ns);
+    std::printf("  round %d: KDL %.2f us (CPU %.2f), analytic all solutions %.3f us (CPU %.3f), without 2 pi "
+                "variants %.3f us (CPU %.3f)\n",
+                r, k->ns / 1000.0, k->cpu_ns / 1000.0, a->ns / 1000.0, a->cpu_ns / 1000.0, b->ns / 1000.0,
+                b->cpu_ns / 1000.0);
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  if (!wall.empty()) {
+    std::printf("  HEADLINE ratio KDL / analytic IK with all solutions (same 10 000 poses, side by side, median of "
+                "%zu rounds): %.1fx wall, %.1fx CPU\n",
+                wall.size(), median(wall), median(cpu));
+    std::printf("  (not like with like: KDL / analytic IK without the 2 pi variants: %.1fx wall, %.1fx CPU)\n",
+                median(wall_nv), median(cpu_nv));
   }
 #else
   std::printf("  KDL not found at build time: no comparison\n");

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "core/geometry/random_generator.h"
+#include "tests/core/kinematics/opw_ik_reference.h"
 #include "tests/core/kinematics/test_util.h"
 
 namespace rebarcell::kinematics {
@@ -79,6 +80,87 @@ TEST(OpwIkTest, RecoversEveryConfigurationOnRandomPoses) {
   }
   // Not a pass condition on its own, but a sanity check that the 2 pi variants appear.
   EXPECT_GT(total_solutions, 100000 * 2);
+}
+
+// The speed-up of issue 3 must not change any result: the same status, flag and solutions, bit
+// for bit and in the same order, as the implementation before it (opw_ik_reference.h), on
+// random poses with their own configuration as seed and with unrelated random seeds, with and
+// without the 2 pi variants, with the cell's limits and with wide ones (more variants than the
+// stack buffer holds), and at the wrist and shoulder singularities.
+TEST(OpwIkTest, SameResultsBitForBitAsTheReferenceImplementation) {
+  const std::uint64_t seed = 20261214;
+  geometry::RandomGenerator rng(seed);
+  OpwArm wide = Arm();
+  // J1 over two turns, J4 and J6 over three: up to 8 x 2 x 3 x 3 = 144 solutions.
+  for (const int j : {0, 3, 5}) {
+    wide.lower_rad[j] = (j == 0 ? -2.0 : -3.0) * std::numbers::pi;
+    wide.upper_rad[j] = (j == 0 ? 2.0 : 3.0) * std::numbers::pi;
+  }
+  IkResult got, want;
+  IkOptions no_variants;
+  no_variants.include_2pi_variants = false;
+  // A coarse duplicate tolerance makes branches "close" (exercising the path where branches
+  // outside the limits are solved anyway); a negative one keeps coinciding branches twice.
+  IkOptions coarse, no_dedupe;
+  coarse.duplicate_tolerance_rad = 0.5;
+  no_dedupe.duplicate_tolerance_rad = -1.0;
+  OpwArm narrow = Arm();  // J2 and J3 ranges halved: more branches outside the limits
+  for (const int j : {1, 2}) {
+    const double mid = 0.5 * (Arm().lower_rad[j] + Arm().upper_rad[j]);
+    narrow.lower_rad[j] = mid - 0.25 * (Arm().upper_rad[j] - Arm().lower_rad[j]);
+    narrow.upper_rad[j] = mid + 0.25 * (Arm().upper_rad[j] - Arm().lower_rad[j]);
+  }
+  auto same = [&](const OpwArm& arm, const geometry::RigidTransform& X, const ArmQ& s, const IkOptions& opt,
+                  int n) {
+    SolveOpwIk(arm, X, s, opt, got);
+    testing::ReferenceSolveOpwIk(arm, X, s, opt, want);
+    ASSERT_EQ(got.status, want.status) << "seed " << seed << " case " << n;
+    ASSERT_EQ(got.wrist_singular, want.wrist_singular) << "seed " << seed << " case " << n;
+    ASSERT_EQ(got.solutions.size(), want.solutions.size()) << "seed " << seed << " case " << n;
+    for (std::size_t i = 0; i < got.solutions.size(); ++i) {
+      for (int j = 0; j < 6; ++j) {
+        // Bit-for-bit: == on doubles (no NaN can appear in a solution).
+        ASSERT_EQ(got.solutions[i][j], want.solutions[i][j])
+            << "seed " << seed << " case " << n << " solution " << i << " joint " << j;
+      }
+    }
+  };
+  int wide_over_64 = 0;
+  for (int n = 0; n < 20000; ++n) {
+    const ArmQ q = RandomInLimits(rng, Arm());
+    ArmQ other = RandomInLimits(rng, Arm());
+    if (n % 7 == 0) other[4] = 0.0;  // seeds at the wrist singularity
+    ArmQ qs = q;
+    if (n % 11 == 0) qs[4] = 0.0;  // poses at the wrist singularity
+    if (n % 13 == 0) qs[4] = 1e-12;
+    const geometry::RigidTransform X = OpwForward(Arm().params, qs);
+    same(Arm(), X, qs, IkOptions{}, n);
+    same(Arm(), X, other, IkOptions{}, n);
+    same(Arm(), X, other, no_variants, n);
+    same(wide, X, other, IkOptions{}, n);
+    if (got.solutions.size() > 64) ++wide_over_64;
+    if (n % 4 == 0) {
+      same(Arm(), X, other, coarse, n);
+      same(narrow, X, other, coarse, n);
+      same(narrow, X, other, IkOptions{}, n);
+      same(Arm(), X, other, no_dedupe, n);
+    }
+  }
+  EXPECT_GT(wide_over_64, 0);  // the heap path was exercised
+  // Shoulder singularity (wrist centre on the J1 axis), unreachable and malformed poses.
+  const geometry::RigidTransform on_axis(geometry::RotX(std::numbers::pi),
+                                         Eigen::Vector3d(0, 0, Arm().params.c1 + 0.3 + Arm().params.c4));
+  same(Arm(), on_axis, ArmQ::Zero(), IkOptions{}, -1);
+  same(Arm(), geometry::RigidTransform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(2, 0, 0.4)), ArmQ::Zero(),
+       IkOptions{}, -2);
+  same(Arm(), OpwForward(Arm().params, ArmQ::Zero()), ArmQ::Zero(), IkOptions{}, -3);
+  // The arm stretched (elbow branches coincide), with and without deduplication.
+  ArmQ stretched;
+  stretched << 0.3, 0.2, -std::atan2(Arm().params.a2, Arm().params.c3) - std::numbers::pi / 2, 0.5, 0.7, -0.2;
+  for (const IkOptions& o : {IkOptions{}, coarse, no_dedupe}) {
+    same(Arm(), OpwForward(Arm().params, stretched), stretched, o, -4);
+    same(narrow, OpwForward(Arm().params, stretched), stretched, o, -5);
+  }
 }
 
 TEST(OpwIkTest, FindsAllEightBranchesForAGenericPose) {
