@@ -223,7 +223,7 @@ TimedBarPlan TimeParameterizeSegments(const std::array<kinematics::JointLimits, 
     }
     if (seg.kind == SegmentKind::kTie) {
       out.tying_time_s += ts.end_s - ts.start_s;
-      if (seg.tie) ++out.ties;
+      if (seg.tie && dwell) ++out.ties;  // a tie is made where the tool dwells, once per tie
     }
     t = ts.end_s;
   }
@@ -233,9 +233,17 @@ TimedBarPlan TimeParameterizeSegments(const std::array<kinematics::JointLimits, 
 
 TimedBarPlan TimeParameterize(const kinematics::CellModel& cell, const BarPlan& plan,
                               const TimingParams& params) {
+  // One dwell per tie: on the first segment of that tie in which the tool may touch the bars
+  // (the linear move in), at its waypoint nearest the tie. The free move towards the tie and the
+  // move back out carry the tie id too but are not where the tie is made.
   std::vector<std::optional<int>> dwell(plan.segments.size());
+  std::vector<std::int64_t> tied;
   for (std::size_t s = 0; s < plan.segments.size(); ++s) {
-    dwell[s] = FindTieWaypoint(cell, plan.segments[s]);
+    const Segment& seg = plan.segments[s];
+    if (!seg.tie || !seg.tie_contact) continue;
+    if (std::find(tied.begin(), tied.end(), seg.tie->value()) != tied.end()) continue;
+    dwell[s] = FindTieWaypoint(cell, seg);
+    if (dwell[s]) tied.push_back(seg.tie->value());
   }
   return TimeParameterizeSegments(cell.joint_limits(), plan.segments, dwell, params);
 }

@@ -47,7 +47,7 @@ struct TimedBarPlan {
   std::vector<TieEvent> tie_events;
   double cycle_time_s = 0.0;  // from the first waypoint to the end of the last segment
   double tying_time_s = 0.0;  // total duration of the kTie segments (moves and dwells)
-  int ties = 0;               // number of kTie segments with a tie id
+  int ties = 0;               // number of ties made (kTie segments with a tie id and a dwell)
 
   // Ties per hour while tying: ties / tying_time_s * 3600; 0 when there is no tying time.
   double ties_per_hour() const { return tying_time_s > 0.0 ? ties * 3600.0 / tying_time_s : 0.0; }
@@ -70,8 +70,8 @@ TimedBarPlan TimeParameterizeSegments(const std::array<kinematics::JointLimits, 
                                       const std::vector<std::optional<int>>& dwell_waypoints,
                                       const TimingParams& params);
 
-// Times `plan` under `cell`'s joint limits, with the dwell of every kTie segment at
-// FindTieWaypoint. A plan with no segment (a failed bar) gives an empty TimedBarPlan.
+// Times `plan` under `cell`'s joint limits, with one dwell per tie: on the first segment of the
+// tie with tie_contact (the move in), at FindTieWaypoint. A plan with no segment (a failed bar) gives an empty TimedBarPlan.
 // Thread-safe (reads `cell`).
 TimedBarPlan TimeParameterize(const kinematics::CellModel& cell, const BarPlan& plan,
                               const TimingParams& params);

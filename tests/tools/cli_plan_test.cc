@@ -1,0 +1,133 @@
+// `rebarcell plan` and `rebarcell verify`, run as a user runs them: a small cage cut from rc6
+// planned into a plan file, the file re-checked by the verifier, a plan for another cage and a
+// damaged file refused.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class CliPlanTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("rebarcell-cli-plan-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  CliRun Rebarcell(const std::string& args) const {
+    const fs::path bin = fs::path(REBARCELL_BINARY_DIR) / "bin" / "rebarcell";
+    const std::string cmd = "cd '" + dir_.string() + "' && '" + bin.string() + "' " + args + " >'" +
+                            (dir_ / "out").string() + "' 2>'" + (dir_ / "err").string() + "'";
+    const int status = std::system(cmd.c_str());
+    CliRun r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFile(dir_ / "out");
+    r.err = ReadFile(dir_ / "err");
+    return r;
+  }
+  // rc6 cut down to the bars with these marks (no ties among them), written as cage JSON.
+  void WritePartOfRc6(const std::set<std::string>& marks, const std::string& name) const {
+    ASSERT_EQ(Rebarcell("cage generate rc6 -o rc6.json").exit_code, 0);
+    Json c = Json::parse(ReadFile(dir_ / "rc6.json"));
+    std::set<std::int64_t> ids;
+    Json bars = Json::array();
+    for (const Json& b : c["bars"]) {
+      if (marks.count(b["mark"].get<std::string>())) {
+        ids.insert(b["id"].get<std::int64_t>());
+        bars.push_back(b);
+      }
+    }
+    c["bars"] = bars;
+    Json& s = c["supplementary"];
+    Json order = Json::array(), grips = Json::array(), instr = Json::array();
+    for (const Json& id : s["installation_order"]) if (ids.count(id.get<std::int64_t>())) order.push_back(id);
+    for (const Json& g : s["grips"]) if (ids.count(g["bar"].get<std::int64_t>())) grips.push_back(g);
+    for (Json t : s["tie_instructions"]) {
+      if (!ids.count(t["bar"].get<std::int64_t>())) continue;
+      t["tie_order"] = Json::array();
+      t["releases"] = Json::array();
+      instr.push_back(t);
+    }
+    s["installation_order"] = order;
+    s["grips"] = grips;
+    s["ties"] = Json::array();
+    s["tie_instructions"] = instr;
+    c["name"] = name;
+    std::ofstream(dir_ / (name + ".json"), std::ios::binary) << c.dump();
+  }
+  fs::path dir_;
+};
+
+TEST_F(CliPlanTest, PlansWritesAPlanFileThatTheVerifierAccepts) {
+  WritePartOfRc6({"B-52"}, "one");
+  const CliRun plan = Rebarcell("plan one.json --threads 2 -o plan.json --report report.json");
+  ASSERT_EQ(plan.exit_code, 0) << plan.out << plan.err;
+  EXPECT_NE(plan.out.find("1 of 1 bars planned and verified"), std::string::npos) << plan.out;
+  const Json report = Json::parse(ReadFile(dir_ / "report.json"));
+  EXPECT_EQ(report["bars_total"], 1);
+  EXPECT_EQ(report["bars_planned"], 1);
+  EXPECT_EQ(report["verified"], true);
+  EXPECT_GT(report["cycle_time_s"].get<double>(), 0.0);
+  const CliRun verify = Rebarcell("verify one.json plan.json");
+  EXPECT_EQ(verify.exit_code, 0) << verify.out << verify.err;
+  EXPECT_NE(verify.out.find("the plan is verified"), std::string::npos) << verify.out;
+  // The same plan checked against another cage: refused, saying so.
+  WritePartOfRc6({"B-52", "B-66"}, "two");
+  const CliRun other = Rebarcell("verify two.json plan.json");
+  EXPECT_EQ(other.exit_code, 1);
+  EXPECT_NE(other.out.find("the plan was made for cage 'one'"), std::string::npos) << other.out;
+  EXPECT_NE(other.out.find("not in the plan"), std::string::npos) << other.out;
+  // A damaged file: the reader's problem with its pointer.
+  std::string text = ReadFile(dir_ / "plan.json");
+  text.replace(text.find("\"seed\":"), 7, "\"seeds\":");
+  std::ofstream(dir_ / "bad.json", std::ios::binary) << text;
+  const CliRun bad = Rebarcell("verify one.json bad.json");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("is not a valid plan file"), std::string::npos) << bad.err;
+}
+
+TEST_F(CliPlanTest, ACageWithoutOrderAndBadUsageAreClearErrors) {
+  WritePartOfRc6({"B-52"}, "one");
+  Json c = Json::parse(ReadFile(dir_ / "one.json"));
+  c.erase("supplementary");
+  std::ofstream(dir_ / "bare.json", std::ios::binary) << c.dump();
+  CliRun r = Rebarcell("plan bare.json");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no installation order"), std::string::npos) << r.err;
+  EXPECT_EQ(Rebarcell("plan").exit_code, 2);
+  EXPECT_EQ(Rebarcell("plan one.json --threads 0").exit_code, 2);
+  EXPECT_EQ(Rebarcell("verify one.json").exit_code, 2);
+  r = Rebarcell("plan missing.json");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("missing.json"), std::string::npos) << r.err;
+}
+
+}  // namespace
