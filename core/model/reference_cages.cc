@@ -743,8 +743,13 @@ Cage GenerateRc4(const Rc4Params& p) {
   const double zc_lo = z_by + d0 / 2, zc_hi = z_ty - d1 / 2;
   for (double y : Spread(margin, W - margin, p.chairs_y)) {
     for (double xg : Spread(margin, L - margin, p.chairs_x)) {
-      double x = x_ty.front();
-      for (double xt : x_ty) if (std::abs(xt - xg) < std::abs(x - xg)) x = xt;
+      // The nearest top y-bar that is itself clear of the U legs (snapping to any y-bar put
+      // chairs on the x-face U-bars' bottom legs, which then could never be taken out).
+      double x = xg, best = 1e9;
+      for (double xt : x_ty) {
+        if (xt < margin || xt > L - margin) continue;
+        if (std::abs(xt - xg) < best) best = std::abs(xt - xg), x = xt;
+      }
       B.AddSupport({x, y, 0.5 * (zc_lo + zc_hi)}, {p.chair_size_m, p.chair_size_m, zc_hi - zc_lo});
     }
   }
@@ -953,8 +958,12 @@ Cage GenerateRc6(const Rc6Params& p) {
   const double zc_lo = zB0 + dB / 2, zc_hi = zB1 - dB / 2;
   for (double y : Spread(margin, W - margin, p.chairs_y)) {
     for (double xg : Spread(margin, L - margin, p.chairs_x)) {
-      double x = xB.front();
-      for (double xb : xB) if (std::abs(xb - xg) < std::abs(x - xg)) x = xb;
+      // The nearest top B bar that is itself clear of the U legs (see rc4).
+      double x = xg, best = 1e9;
+      for (double xb : xB) {
+        if (xb < margin || xb > L - margin) continue;
+        if (std::abs(xb - xg) < best) best = std::abs(xb - xg), x = xb;
+      }
       B.AddSupport({x, y, 0.5 * (zc_lo + zc_hi)}, {p.chair_size_m, p.chair_size_m, zc_hi - zc_lo});
     }
   }
