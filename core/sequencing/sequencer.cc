@@ -280,12 +280,12 @@ void Sequencer::Setup() {
       const auto& v = r.centerline_Rebar.vertices;
       if (v.size() >= 2) g.thread_axis_Bar = (v.back() - v.front()).normalized();
     } else if (r.shape == model::ShapeKind::kU || r.shape == model::ShapeKind::kL) {
-      // U-bars slide in along their (parallel) end legs, L-bars along their longer leg: the
-      // way edge U-bars are put round the bars they close. The one-bar planner threads only
-      // straight bars and closed links (bar_planner.cc); see docs/sequencing.md.
+      // U-bars slide out along their (parallel) legs, web first, exactly as the one-bar planner
+      // threads them (bar_planner.cc); L-bars along their longer leg (the planner does not
+      // thread L-bars yet; docs/sequencing.md).
       const auto& v = r.centerline_Rebar.vertices;
       if (v.size() >= 2) {
-        const Vector3d first = v[1] - v[0], last = v[v.size() - 1] - v[v.size() - 2];
+        const Vector3d first = v[0] - v[1], last = v[v.size() - 1] - v[v.size() - 2];
         const Vector3d leg = r.shape == model::ShapeKind::kU || first.norm() >= last.norm() ? first : last;
         if (leg.norm() > 1e-9) g.thread_axis_Bar = leg.normalized();
       }
