@@ -9,12 +9,8 @@
 #include <stdexcept>
 #include <tuple>
 
-#include <fcl/broadphase/broadphase_dynamic_AABB_tree_array.h>
 #include <fcl/geometry/shape/box.h>
-#include <fcl/geometry/shape/capsule.h>
-#include <fcl/geometry/shape/sphere.h>
 #include <fcl/narrowphase/collision.h>
-#include <fcl/narrowphase/collision_object.h>
 #include <fcl/narrowphase/distance.h>
 
 #include "core/collision/narrowphase.h"
@@ -30,31 +26,9 @@ using internal::WorldData;
 
 namespace {
 
-// Every AABB handed to FCL is padded by this, so that pairs closer than kTouchDistanceM are
+// Probe boxes are padded like the BVH's boxes, so that pairs closer than kTouchDistanceM are
 // always broadphase candidates.
-constexpr double kAabbPadM = 1e-6;
-
-// A collision object whose world AABB we set ourselves (tight AABBs of the inflated shapes;
-// FCL's own AABB of a rotated capsule is looser).
-class AabbObject : public fcl::CollisionObjectd {
- public:
-  using fcl::CollisionObjectd::CollisionObjectd;
-  void SetAabb(const Aabb& b) {
-    aabb.min_ = b.lo;
-    aabb.max_ = b.hi;
-  }
-};
-
-fcl::Transform3d CapsuleTransform(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1) {
-  fcl::Transform3d tf = fcl::Transform3d::Identity();
-  const Eigen::Vector3d d = p1 - p0;
-  const double len = d.norm();
-  if (len > 0.0) {
-    tf.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d / len).toRotationMatrix();
-  }
-  tf.translation() = 0.5 * (p0 + p1);
-  return tf;
-}
+constexpr double kAabbPadM = internal::kBvhPadM;
 
 fcl::Transform3d BoxTransform(const Prim& p) {
   fcl::Transform3d tf = fcl::Transform3d::Identity();
@@ -159,14 +133,9 @@ enum class Purpose { kCheck, kClearance };
 
 }  // namespace
 
-// FCL objects first, then the manager that points at them (members are destroyed in reverse).
+// Scratch of one thread's queries. The broadphase structure (WorldData::bvh) is immutable and
+// lives in the world, shared by every context.
 struct QueryContext::Impl {
-  std::vector<std::shared_ptr<fcl::CollisionGeometryd>> geometries;
-  std::vector<std::unique_ptr<AabbObject>> static_objects;  // fixed bodies, then bar capsules
-  std::unique_ptr<AabbObject> probe;
-  std::unique_ptr<fcl::DynamicAABBTreeCollisionManager_Arrayd> manager;
-
-  // Scratch.
   std::vector<geometry::RigidTransform> poses;
   std::vector<Prim> moving;  // parallel to WorldData::moving_bodies
   std::vector<int> slot_of_body;
@@ -296,7 +265,6 @@ struct Run {
 // Broadphase callback data: which source prim is probing.
 struct ProbeData {
   Run* run = nullptr;
-  const fcl::CollisionObjectd* probe = nullptr;
   int num_fixed = 0;
   enum class Source { kMoving, kHeld, kBarDistance, kAny } source = Source::kMoving;
   bool any = false;  // kAny: set when the probe overlaps any fixed body or bar capsule
@@ -338,10 +306,9 @@ void UpdateBarDistance(QueryContext::Impl& ctx, const WorldData& w, const Prim& 
   ctx.best_sub[c] = {sub_a, s};
 }
 
-bool ProbeCallback(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* cdata) {
-  auto* p = static_cast<ProbeData*>(cdata);
-  const fcl::CollisionObjectd* other = (o1 == p->probe) ? o2 : o1;
-  const int idx = static_cast<int>(reinterpret_cast<std::intptr_t>(other->getUserData()));
+// One broadphase candidate: item idx of the world's BVH (a fixed body, then bar capsules).
+// Returns true to stop the query.
+bool Visit(ProbeData* p, int idx) {
   switch (p->source) {
     case ProbeData::Source::kAny:
       p->any = true;
@@ -371,6 +338,12 @@ bool ProbeCallback(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* c
     }
   }
   return false;
+}
+
+// Every candidate of the world's BVH whose box overlaps `box`, in the tree's order, until one
+// asks to stop.
+void Probe(const WorldData& w, const Aabb& box, ProbeData& pd) {
+  w.bvh.Query(box, [&pd](int idx) { return Visit(&pd, idx); });
 }
 
 void CheckWorldMatches(const CollisionWorld& world, const QueryContext& context) {
@@ -497,7 +470,6 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
   }
   ProbeData pd;
   pd.run = &run;
-  pd.probe = ctx.probe.get();
   pd.num_fixed = nf;
   // Moving bodies in groups (one robot's arm and tool; its gantry): one probe with the group's
   // AABB first, and the bodies one by one only when that probe meets anything fixed.
@@ -509,22 +481,19 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     }
     pd.source = ProbeData::Source::kAny;
     pd.any = false;
-    ctx.probe->SetAabb(u.Inflated(pad));
-    ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+    Probe(w, u.Inflated(pad), pd);
     if (!pd.any) continue;
     pd.source = ProbeData::Source::kMoving;
     for (const int k : group) {
       pd.index = k;
-      ctx.probe->SetAabb(ctx.moving[k].aabb.Inflated(pad));
-      ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+      Probe(w, ctx.moving[k].aabb.Inflated(pad), pd);
       if (run.stop) return;
     }
   }
   pd.source = ProbeData::Source::kHeld;
   for (int h = 0; h < nh; ++h) {
     pd.index = h;
-    ctx.probe->SetAabb(ctx.held[h].aabb.Inflated(pad));
-    ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+    Probe(w, ctx.held[h].aabb.Inflated(pad), pd);
     if (run.stop) return;
   }
 }
@@ -708,40 +677,6 @@ QueryContext::QueryContext(const CollisionWorld& world, CheckerKind kind)
   c.best_by_bar.resize(w.bars.size());
   c.best_sub.resize(w.bars.size());
   c.poses.resize(w.cell.frames.size());
-  if (kind == CheckerKind::kBruteForce) return;
-
-  // Per-context FCL geometry: CollisionObject's constructor writes into its geometry
-  // (computeLocalAABB), so geometry is never shared between contexts.
-  auto add = [&c](std::shared_ptr<fcl::CollisionGeometryd> g, const fcl::Transform3d& tf, const Aabb& box,
-                  int index) {
-    auto obj = std::make_unique<AabbObject>(g, tf);
-    obj->SetAabb(box.Inflated(kAabbPadM));
-    obj->setUserData(reinterpret_cast<void*>(static_cast<std::intptr_t>(index)));
-    c.geometries.push_back(std::move(g));
-    c.static_objects.push_back(std::move(obj));
-  };
-  int index = 0;
-  for (const Prim& p : w.fixed_prims) {
-    if (p.is_box) {
-      add(std::make_shared<fcl::Boxd>(2.0 * p.half), BoxTransform(p), p.aabb, index++);
-    } else {
-      add(std::make_shared<fcl::Capsuled>(p.radius, (p.p1 - p.p0).norm()), CapsuleTransform(p.p0, p.p1), p.aabb,
-          index++);
-    }
-  }
-  for (const Prim& p : w.seg_prims) {
-    add(std::make_shared<fcl::Capsuled>(p.radius, (p.p1 - p.p0).norm()), CapsuleTransform(p.p0, p.p1), p.aabb,
-        index++);
-  }
-  auto probe_geometry = std::make_shared<fcl::Sphered>(1e-3);
-  c.geometries.push_back(probe_geometry);
-  c.probe = std::make_unique<AabbObject>(probe_geometry);
-  c.manager = std::make_unique<fcl::DynamicAABBTreeCollisionManager_Arrayd>();
-  std::vector<fcl::CollisionObjectd*> objects;
-  objects.reserve(c.static_objects.size());
-  for (auto& o : c.static_objects) objects.push_back(o.get());
-  c.manager->registerObjects(objects);
-  c.manager->setup();
 }
 
 QueryContext::~QueryContext() = default;
@@ -842,8 +777,7 @@ std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, Quer
     }
   } else {
     ProbeData pd;
-    pd.probe = ctx.probe.get();
-    pd.num_fixed = static_cast<int>(w.fixed_bodies.size());
+      pd.num_fixed = static_cast<int>(w.fixed_bodies.size());
     pd.source = ProbeData::Source::kBarDistance;
     pd.bar = bar;
     pd.present = &present;
@@ -853,8 +787,7 @@ std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, Quer
     for (int h = 0; h < nh; ++h) {
       pd.index = h;
       // The static AABBs are of the inflated bars, which contain the nominal ones.
-      ctx.probe->SetAabb(ctx.held[h].aabb.Inflated(cutoff_m + kAabbPadM));
-      ctx.manager->collide(ctx.probe.get(), &pd, ProbeCallback);
+      Probe(w, ctx.held[h].aabb.Inflated(cutoff_m + kAabbPadM), pd);
     }
   }
   std::vector<BarDistance> out;

@@ -93,6 +93,70 @@ Prim MakeBoxPrim(const Eigen::Matrix3d& R, const Eigen::Vector3d& center, const 
   return p;
 }
 
+void Bvh::Build(const std::vector<Aabb>& boxes) {
+  nodes_.clear();
+  items_.clear();
+  if (boxes.empty()) return;
+  std::vector<int> order(boxes.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  nodes_.reserve(2 * boxes.size());
+  items_.reserve(boxes.size());
+  nodes_.emplace_back();
+  BuildInto(order, boxes, 0, static_cast<int>(order.size()), 0);
+}
+
+// Fills nodes_[index] with the subtree of order[begin, end).
+void Bvh::BuildInto(std::vector<int>& order, const std::vector<Aabb>& boxes, int begin, int end, int index) {
+  Eigen::Vector3d lo = boxes[order[begin]].lo, hi = boxes[order[begin]].hi;
+  Eigen::Vector3d clo = 0.5 * (lo + hi), chi = clo;
+  for (int i = begin; i < end; ++i) {
+    const Aabb& b = boxes[order[i]];
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+    const Eigen::Vector3d c = 0.5 * (b.lo + b.hi);
+    clo = clo.cwiseMin(c);
+    chi = chi.cwiseMax(c);
+  }
+  for (int k = 0; k < 3; ++k) {
+    nodes_[index].lo[k] = lo[k];
+    nodes_[index].hi[k] = hi[k];
+  }
+  constexpr int kLeafSize = 4;
+  if (end - begin <= kLeafSize) {
+    nodes_[index].first = static_cast<int>(items_.size());
+    nodes_[index].count = end - begin;
+    for (int i = begin; i < end; ++i) {
+      Node item;
+      const Aabb& b = boxes[order[i]];
+      for (int k = 0; k < 3; ++k) {
+        item.lo[k] = b.lo[k];
+        item.hi[k] = b.hi[k];
+      }
+      item.first = order[i];
+      items_.push_back(item);
+    }
+    return;
+  }
+  // Median split along the longest axis of the centres (ties by item index: deterministic).
+  int axis = 0;
+  const Eigen::Vector3d ext = chi - clo;
+  if (ext.y() > ext[axis]) axis = 1;
+  if (ext.z() > ext[axis]) axis = 2;
+  const int mid = begin + (end - begin) / 2;
+  std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end, [&](int a, int b) {
+    const double ca = boxes[a].lo[axis] + boxes[a].hi[axis];
+    const double cb = boxes[b].lo[axis] + boxes[b].hi[axis];
+    return ca < cb || (ca == cb && a < b);
+  });
+  const int left = static_cast<int>(nodes_.size());
+  nodes_[index].first = left;
+  nodes_[index].count = 0;
+  nodes_.emplace_back();
+  nodes_.emplace_back();
+  BuildInto(order, boxes, begin, mid, left);
+  BuildInto(order, boxes, mid, end, left + 1);
+}
+
 bool WorldData::MovingPairChecked(int a, int b) const {
   const BodyData& A = bodies[a];
   const BodyData& B = bodies[b];
@@ -385,6 +449,13 @@ CollisionWorld::CollisionWorld(CellCollisionGeometry cell, std::shared_ptr<const
     w->bars.push_back(std::move(d));
   }
   ComputeCrossingPartners(w.get());
+  {
+    std::vector<internal::Aabb> boxes;
+    boxes.reserve(w->fixed_prims.size() + w->seg_prims.size());
+    for (const Prim& p : w->fixed_prims) boxes.push_back(p.aabb.Inflated(internal::kBvhPadM));
+    for (const Prim& p : w->seg_prims) boxes.push_back(p.aabb.Inflated(internal::kBvhPadM));
+    w->bvh.Build(boxes);
+  }
   data_ = std::move(w);
 }
 

@@ -1,6 +1,7 @@
 #pragma once
-// Per-thread scratch for collision queries: FCL's collision objects and broadphase manager for
-// the world's fixed bodies and bars, and buffers for posed bodies. FCL types stay in the .cc.
+// Per-thread scratch for collision queries: buffers for posed bodies, the held bar and results.
+// The broadphase structure (a static AABB tree over the world's fixed bodies and bar capsules)
+// is part of the immutable world and shared by every context.
 
 #include <memory>
 
@@ -12,13 +13,12 @@ namespace rebarcell::collision {
 // (the conformance suite in tests/core/collision checks it); the brute-force checker tests
 // every pair with no broadphase and is the reference in tests.
 enum class CheckerKind {
-  kBroadphase,  // FCL dynamic AABB tree over the fixed bodies and bars; AABB tests elsewhere
+  kBroadphase,  // the world's static AABB tree over the fixed bodies and bars; AABB tests elsewhere
   kBruteForce,  // every pair, narrowphase only
 };
 
 // Mutable state for queries against one world. NOT thread-safe: use one context per thread
-// (creating one costs about as much as a few hundred queries: it builds FCL objects and an AABB
-// tree over every fixed body and bar capsule of the world). Keeps the world's data alive.
+// (creating one only sizes a few buffers: cheap). Keeps the world's data alive.
 // Movable, not copyable.
 class QueryContext {
  public:

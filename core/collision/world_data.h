@@ -45,6 +45,10 @@ inline bool SpheresApart(const Prim& a, const Prim& b, double limit) {
   return reach < 0.0 || (a.sphere_center - b.sphere_center).squaredNorm() > reach * reach;
 }
 
+// Every AABB in the world's BVH is padded by this, so that pairs closer than kTouchDistanceM are
+// always broadphase candidates.
+inline constexpr double kBvhPadM = 1e-6;
+
 // A cell body with its margin applied, in its frame's coordinates.
 struct BodyData {
   std::string name;  // full name for reports
@@ -81,6 +85,56 @@ struct BarSeg {
   double radius = 0.0;          // radius_nominal + bar margin
 };
 
+// A static bounding-volume hierarchy (binary AABB tree) over boxes given once, built by median
+// splits; immutable after Build, so one tree is shared by every thread. Replaces FCL's dynamic
+// AABB tree for the world's fixed bodies and bar capsules: the same candidate pairs (inclusive
+// AABB overlap), no virtual calls, no per-context copy. Item i is the i-th box given to Build.
+class Bvh {
+ public:
+  void Build(const std::vector<Aabb>& boxes);
+  bool empty() const { return nodes_.empty(); }
+
+  // Calls visit(item) for every item whose box overlaps `box` (faces touching count), until
+  // visit returns true; returns true when it did. The order is fixed by the tree.
+  template <typename Visit>
+  bool Query(const Aabb& box, Visit&& visit) const {
+    if (nodes_.empty()) return false;
+    int stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& n = nodes_[stack[--top]];
+      if (!Overlap(n, box)) continue;
+      if (n.count > 0) {
+        for (int k = n.first; k < n.first + n.count; ++k) {
+          const Node& leaf = items_[k];
+          if (Overlap(leaf, box) && visit(leaf.first)) return true;
+        }
+      } else {
+        stack[top++] = n.first + 1;
+        stack[top++] = n.first;
+      }
+    }
+    return false;
+  }
+
+ private:
+  struct Node {
+    double lo[3];
+    double hi[3];
+    int first = 0;  // internal: index of the left child (right = first + 1); item: the item
+    int count = 0;  // leaf: number of items (items_[first, first + count)); internal: 0
+  };
+  static bool Overlap(const Node& n, const Aabb& b) {
+    return n.lo[0] <= b.hi.x() && b.lo.x() <= n.hi[0] && n.lo[1] <= b.hi.y() && b.lo.y() <= n.hi[1] &&
+           n.lo[2] <= b.hi.z() && b.lo.z() <= n.hi[2];
+  }
+  void BuildInto(std::vector<int>& order, const std::vector<Aabb>& boxes, int begin, int end, int index);
+
+  std::vector<Node> nodes_;
+  std::vector<Node> items_;  // item boxes in leaf order; `first` holds the item index
+};
+
 struct WorldData {
   WorldOptions options;
   CellCollisionGeometry cell;
@@ -100,6 +154,9 @@ struct WorldData {
   std::vector<BarSeg> segs;
   std::vector<Prim> seg_prims;  // parallel to segs, at the bars' places in the cell
   std::unordered_map<std::int64_t, int> bar_index;
+  // Over the fixed bodies (items 0 .. fixed_prims.size() - 1) then the bar capsules, each AABB
+  // padded by kBvhPadM.
+  Bvh bvh;
 
   // True when bodies a and b (both moving) are checked against each other.
   bool MovingPairChecked(int a, int b) const;
