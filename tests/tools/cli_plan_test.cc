@@ -114,14 +114,15 @@ TEST_F(CliPlanTest, PlansWritesAPlanFileThatTheVerifierAccepts) {
   EXPECT_NE(bad.err.find("is not a valid plan file"), std::string::npos) << bad.err;
 }
 
-TEST_F(CliPlanTest, ACageWithoutOrderAndBadUsageAreClearErrors) {
+TEST_F(CliPlanTest, ACageWithoutOrderIsSequencedFirstAndBadUsageIsAClearError) {
   WritePartOfRc6({"B-52"}, "one");
   Json c = Json::parse(ReadFile(dir_ / "one.json"));
   c.erase("supplementary");
   std::ofstream(dir_ / "bare.json", std::ios::binary) << c.dump();
-  CliRun r = Rebarcell("plan bare.json");
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("no installation order"), std::string::npos) << r.err;
+  // Without a sequence one is generated first, and the bar is then planned.
+  CliRun r = Rebarcell("plan bare.json --report bare-report.json");
+  EXPECT_NE(r.err.find("no installation order; generating a sequence"), std::string::npos) << r.err;
+  EXPECT_EQ(Json::parse(ReadFile(dir_ / "bare-report.json"))["bars_total"], 1) << r.out << r.err;
   EXPECT_EQ(Rebarcell("plan").exit_code, 2);
   EXPECT_EQ(Rebarcell("plan one.json --threads 0").exit_code, 2);
   EXPECT_EQ(Rebarcell("verify one.json").exit_code, 2);

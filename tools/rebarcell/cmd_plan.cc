@@ -18,6 +18,7 @@
 #include "core/planning/bar_planner.h"
 #include "core/planning/bar_task.h"
 #include "core/planning/cage_planner.h"
+#include "core/sequencing/sequencer.h"
 #include "core/formats/cage_json.h"
 #include "core/formats/cage_plan_document.h"
 #include "core/planning/planning_scene.h"
@@ -288,8 +289,8 @@ int RunPlanBar(const Args& args) {
 constexpr const char* kPlanUsage =
     "usage: rebarcell plan CAGE [--cell FILE] [--threads N] [--seed S] [--attempts N]\n"
     "                      [-o plan.json] [--report report.json] [--json]\n"
-    "  CAGE       a reference cage name rc1..rc6, or a cage JSON / IFC file with an\n"
-    "             installation order, grips and ties (supplementary data)\n"
+    "  CAGE       a reference cage name rc1..rc6, or a cage JSON / IFC file; without an\n"
+    "             installation order, grips and ties one is generated (rebarcell sequence)\n"
     "  --threads  worker threads (default: every hardware thread); the plan does not depend on it\n"
     "  --seed     the plan seed (default 1); bar b, attempt a uses AttemptSeed(S, a) forked by b\n"
     "  --attempts seeds tried per bar before it is reported failed (default 3)\n"
@@ -372,7 +373,19 @@ int RunPlan(const Args& args) {
   const std::string cage_name = cage->name;
   const std::string cage_hash = SourceHash(cage_arg, IsReferenceName(cage_arg) ? &*cage : nullptr);
   const std::string cell_hash = SourceHash(cell_path, nullptr);
-  const planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
+  planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
+  if (!scene.cage.supplementary || scene.cage.supplementary->installation_order.empty()) {
+    // No sequence in the file (a BIM export): generate one (core/sequencing), as `rebarcell
+    // sequence` does.
+    std::fprintf(stderr, "rebarcell plan: %s has no installation order; generating a sequence\n", cage_arg.c_str());
+    const sequencing::SequenceResult seq = sequencing::GenerateSequence(scene, sequencing::SequencerParams{});
+    if (!seq.ok()) {
+      std::fprintf(stderr, "rebarcell plan: no sequence can be generated for %s:\n", cage_arg.c_str());
+      for (const auto& f : seq.infeasible) std::fprintf(stderr, "  %s\n", f.message.c_str());
+      return 1;
+    }
+    scene.cage.supplementary = seq.sequence;
+  }
   const planning::CagePlan plan = planning::PlanCage(
       scene, params, {}, [&](std::size_t done, std::size_t total, const planning::BarResult& b) {
         if (!as_json) {
