@@ -97,7 +97,7 @@ json Schemas() {
         {"frame", {{"const", "Cage"}}},
         {"placement", Ref("Pose")},
         {"placement_source", {{"enum", {"given", "default"}}}},
-        {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"id", {{"type", "integer"}}}, {"mark", {{"type", "string"}}}, {"group", {{"type", "string"}}}, {"shape", {{"type", "string"}}}, {"diameter_m", {{"type", "number"}}}, {"length_m", {{"type", "number"}}}, {"centerline_m", {{"type", "array"}, {"items", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}}}}}}}}},
+        {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"id", {{"type", "integer"}}}, {"mark", {{"type", "string"}}}, {"group", {{"type", "string"}}}, {"shape", {{"type", "string"}}}, {"diameter_m", {{"type", "number"}}}, {"length_m", {{"type", "number"}}}, {"ties", {{"type", "integer"}}}, {"centerline_m", {{"type", "array"}, {"items", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}}}}}}}}}}},
         {"supports", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"name", {{"type", "string"}}}, {"pose", Ref("Pose")}, {"size_m", {{"type", "array"}, {"items", {{"type", "number"}}}}}}}}}}},
         {"cell", {{"type", {"object", "null"}}, {"description", "the cell description (cells/default.json) when the server loaded one"}}}}}};
   s["Pose"] = {{"type", "object"},
@@ -177,7 +177,7 @@ json Schemas() {
   s["IngestResult"] = {{"type", "object"},
                        {"properties", {{"applied", {{"type", "array"}, {"items", {{"type", "integer"}}}}}, {"duplicates", {{"type", "array"}, {"items", {{"type", "integer"}}}}}, {"last_event_seq", {{"type", {"integer", "null"}}}}}}};
   s["Health"] = {{"type", "object"},
-                 {"properties", {{"status", {{"const", "ok"}}}, {"version", {{"type", "string"}}}, {"schema_version", {{"type", "integer"}}}, {"last_event_seq", {{"type", "integer"}}}}}};
+                 {"properties", {{"status", {{"const", "ok"}}}, {"version", {{"type", "string"}}}, {"schema_version", {{"type", "integer"}}}, {"last_event_seq", {{"type", "integer"}}}, {"dev_open", {{"type", "boolean"}}}}}};
   s["StreamEvent"] = {{"type", "object"},
                       {"description", "One WebSocket text message per event."},
                       {"properties", {{"seq", {{"type", "integer"}}}, {"topic", {{"enum", {"cage", "job", "plan", "execution", "twin"}}}}, {"entity", {{"type", "string"}}}, {"time", {{"type", "string"}}}, {"data", {}}}}};

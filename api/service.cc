@@ -404,7 +404,10 @@ Response Service::Healthz(Context&) {
   return JsonResponse(200, json{{"status", "ok"},
                                 {"version", options_.version},
                                 {"schema_version", *version},
-                                {"last_event_seq", hub_.latest_seq()}});
+                                {"last_event_seq", hub_.latest_seq()},
+                                // The dashboard asks here (no token needed) whether to offer
+                                // the sign-in dialog or to work without a token.
+                                {"dev_open", options_.dev_open}});
 }
 
 Response Service::MetricsText(Context&) {

@@ -1,6 +1,7 @@
 // Cage routes: upload (cage JSON or IFC), list, get, geometry for the dashboard, delete, twin.
 #include <algorithm>
 #include <charconv>
+#include <map>
 
 #include "api/json_codec.h"
 #include "api/service.h"
@@ -240,6 +241,12 @@ Response Service::GetCageGeometry(Context& c) {
   } else {
     placement_source = "none";
   }
+  // Ties made on each bar, from the cage's tie instructions (absent without supplementary data).
+  std::map<std::int64_t, int> ties;
+  if (m.supplementary) {
+    for (const auto& ti : m.supplementary->tie_instructions)
+      ties[ti.bar.value()] = static_cast<int>(ti.tie_order.size());
+  }
   json bars = json::array();
   for (const auto& bar : m.bars) {
     json points = json::array();
@@ -251,6 +258,7 @@ Response Service::GetCageGeometry(Context& c) {
                     {"diameter_m", bar.diameter_m},
                     {"length_m", bar.length_m()},
                     {"centerline_m", std::move(points)}});
+    if (m.supplementary) bars.back()["ties"] = ties[bar.id.value()];
   }
   json supports = json::array();
   for (const auto& s : m.supports) {

@@ -8,6 +8,8 @@
 #include "api/job_runner.h"
 #include "api/planning_job.h"
 #include "api/problem_json.h"
+#include "core/formats/cage_json.h"
+#include "core/model/reference_cages.h"
 #include "tests/api/api_test_util.h"
 
 namespace rebarcell::api {
@@ -91,6 +93,41 @@ TEST_F(ServiceTest, DevOpenActsWithoutTokenButStillChecksGivenTokens) {
   EXPECT_EQ(Json(r)["dev_open"], true);
   EXPECT_EQ(Call("GET", "/api/v1/cages", "rbc_bogus").status, 401);
   EXPECT_EQ(Call("GET", "/api/v1/cages", viewer_).status, 200);
+}
+
+TEST_F(ServiceTest, HealthzSaysWhetherTheServerIsDevOpen) {
+  auto r = Call("GET", "/healthz", "");
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(Json(r)["dev_open"], false);
+  ServiceOptions o;
+  o.dev_open = true;
+  Open(o);
+  EXPECT_EQ(Json(Call("GET", "/healthz", ""))["dev_open"], true);
+}
+
+TEST_F(ServiceTest, GeometryGivesEachBarItsTieCount) {
+  const auto rc6 = model::GenerateReferenceCage("rc6");
+  ASSERT_TRUE(rc6.supplementary.has_value());
+  std::map<std::int64_t, int> expected;
+  int total = 0;
+  for (const auto& ti : rc6.supplementary->tie_instructions) {
+    expected[ti.bar.value()] = static_cast<int>(ti.tie_order.size());
+    total += static_cast<int>(ti.tie_order.size());
+  }
+  ASSERT_GT(total, 0);
+  auto up = Call("POST", "/api/v1/cages?name=rc6", engineer_, formats::WriteCageJson(rc6));
+  ASSERT_EQ(up.status, 201) << up.body;
+  auto g = Call("GET", "/api/v1/cages/" + std::to_string(Json(up)["id"].get<int>()) + "/geometry", viewer_);
+  ASSERT_EQ(g.status, 200) << g.body;
+  const auto bars = Json(g)["bars"];
+  ASSERT_EQ(bars.size(), rc6.bars.size());
+  int seen = 0;
+  for (const auto& b : bars) {
+    ASSERT_TRUE(b.contains("ties")) << b.dump();
+    EXPECT_EQ(b["ties"].get<int>(), expected[b["id"].get<std::int64_t>()]);
+    seen += b["ties"].get<int>();
+  }
+  EXPECT_EQ(seen, total);
 }
 
 TEST_F(ServiceTest, UnknownRouteAndWrongMethodAreProblems) {

@@ -9,6 +9,15 @@ add_test(NAME web.unit COMMAND ${NODE} --test ${PROJECT_SOURCE_DIR}/web/tests/un
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
 set_tests_properties(web.unit PROPERTIES TIMEOUT 300
   ENVIRONMENT "REBARCELL_BINARY_DIR=${PROJECT_BINARY_DIR}")
-# The browser flows (web/tests/e2e/, `cd web && npm run test:e2e` after a build) are not yet
-# registered here: they were written against the server but not yet run green end to end, and
-# ctest only holds tests that pass (issue [WEB] notes say what is missing).
+# The browser flows (web/tests/e2e/): playwright-core from web/node_modules drives
+# /usr/bin/chromium headless (swiftshader WebGL) against build/bin/rebarcell-server on 127.0.0.1
+# (free port, temporary database). They need the server and the CLI built, and `./run setup`.
+if(EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core)
+  add_test(NAME web.e2e COMMAND ${NODE} --test --test-concurrency=1 ${PROJECT_SOURCE_DIR}/web/tests/e2e/
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
+  # One browser and one server at a time: chromium is heavy on this 2-core machine.
+  set_tests_properties(web.e2e PROPERTIES TIMEOUT 300 RESOURCE_LOCK chromium
+    ENVIRONMENT "REBARCELL_BINARY_DIR=${PROJECT_BINARY_DIR}")
+else()
+  message(STATUS "chromium or web/node_modules/playwright-core missing (./run setup): web.e2e is not registered")
+endif()

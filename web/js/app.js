@@ -31,30 +31,86 @@ window.rebarcell = { state, view, playback };  // for the end-to-end tests and f
 
 // ---------- sign-in and roles ----------
 
+// Whether the server runs with --dev-open (no token needed); from /healthz, which needs none.
+let devOpen = false;
+
+// Asks the server who the token is. Without a token (and without --dev-open) nothing is asked:
+// the sign-in dialog opens instead. Returns true when signed in.
 async function refreshSession() {
-  try {
-    const { body } = await api.get('/api/v1/session');
-    state.role = body.role;
-    $('role').textContent = body.dev_open ? `${body.role} (dev-open)` : body.role;
-  } catch (e) {
-    state.role = null;
-    $('role').textContent = e.status === 401 ? 'not signed in' : 'offline';
+  state.role = null;
+  $('login-error').textContent = '';
+  if (api.token() || devOpen) {
+    try {
+      const { body } = await api.get('/api/v1/session');
+      state.role = body.role;
+    } catch (e) {
+      if (e.status === 401 && api.token()) {
+        api.setToken('');
+        $('login-error').textContent = 'That token was not accepted (unknown or revoked). Paste a valid one.';
+      }
+    }
   }
+  $('role').textContent = state.role ? (devOpen && !api.token() ? `${state.role} (dev-open)` : state.role) : 'not signed in';
+  $('role').title = state.role ? `signed in as ${state.role}` : '';
+  applyRole();
+  $('login-button').textContent = api.token() ? 'Sign out' : 'Sign in';
+  return state.role !== null;
+}
+
+// Hides what the role may not do: data-role="engineer" marks engineer-only controls.
+function applyRole() {
   for (const node of document.querySelectorAll('[data-role="engineer"]')) {
     node.hidden = state.role !== 'engineer';
   }
-  $('login-button').textContent = api.token() ? 'Token…' : 'Sign in';
+  $('plan-cancel').hidden = $('plan-cancel').hidden || state.role !== 'engineer';
+  $('signed-out').hidden = state.role !== null;
 }
 
-$('login-button').onclick = () => { $('token-input').value = ''; $('login-dialog').showModal(); };
+function openLogin() {
+  $('token-input').value = '';
+  $('login-dialog').returnValue = '';
+  $('login-dialog').showModal();
+  $('token-input').focus();
+}
+
+$('login-button').onclick = async () => {
+  if (api.token()) {  // sign out
+    api.setToken('');
+    await start();
+  } else {
+    openLogin();
+  }
+};
+$('signed-out-button').onclick = openLogin;
 $('login-dialog').addEventListener('close', async () => {
   const v = $('login-dialog').returnValue;
-  if (v === 'ok' && $('token-input').value.trim()) api.setToken($('token-input').value.trim());
-  if (v === 'clear') api.setToken('');
-  await refreshSession();
-  restartStream();
-  await loadCages();
+  if (v !== 'ok' || !$('token-input').value.trim()) return;
+  api.setToken($('token-input').value.trim());
+  await start();
 });
+
+// Drops everything shown for the previous session.
+function clearSession() {
+  state.stream?.close();
+  state.stream = null;
+  state.cages = [];
+  state.cursor = null;
+  state.cage = null;
+  state.geometry = null;
+  state.twin = null;
+  state.job = null;
+  state.plan = null;
+  $('cage-title').textContent = '';
+  $('upload-result').replaceChildren();
+  $('bar-table').tBodies[0].replaceChildren();
+  $('event-log').replaceChildren();
+  $('plan-box').hidden = true;
+  $('job-box').hidden = true;
+  $('stream-status').textContent = 'offline';
+  $('stream-status').classList.remove('live');
+  view.clearCage();
+  renderCages();
+}
 
 // ---------- cages ----------
 
@@ -168,14 +224,14 @@ function renderBars() {
   const twinBars = new Map((state.twin?.bars || []).map((b) => [b.bar, b]));
   tbody.replaceChildren(...state.geometry.bars.map((b) => {
     const t = twinBars.get(b.id);
-    const status = t ? (t.status === 'tying' ? `tying ${t.ties_made}/${t.ties_total}` : t.status) : '';
+    const status = t ? (t.state === 'tying' ? `tying ${t.ties_done}/${t.ties_total}` : t.state) : 'not planned';
     const tr = el('tr', {},
       el('td', { textContent: String(b.id) }), el('td', { textContent: b.mark }),
       el('td', { textContent: b.group }), el('td', { textContent: b.shape }),
       el('td', { textContent: (b.diameter_m * 1000).toFixed(0) }),
       el('td', { textContent: b.length_m?.toFixed(3) ?? '' }),
       el('td', { textContent: String(b.ties ?? '') }),
-      el('td', { textContent: status, className: `status-${t?.status ?? ''}` }));
+      el('td', { textContent: status, className: `status-${t?.state ?? 'none'}` }));
     tr.dataset.bar = b.id;
     tr.onclick = () => selectBar(b.id, 'table');
     return tr;
@@ -203,12 +259,12 @@ async function loadTwin() {
 
 function applyTwin() {
   const bars = state.twin?.bars || [];
-  for (const b of bars) view.setBarStatus(b.bar, b.status);
-  const done = bars.filter((b) => b.status === 'tied').length;
+  for (const b of bars) view.setBarStatus(b.bar, b.state);
+  const done = bars.filter((b) => b.state === 'tied').length;
   $('build-progress').value = bars.length ? done / bars.length : 0;
   $('build-text').textContent = bars.length ? `${done} of ${bars.length} bars tied` : '';
   const ex = state.twin?.execution;
-  const fault = ex && (ex.state === 'paused' || ex.state === 'faulted') ? (ex.fault || ex.reason || ex.state) : null;
+  const fault = ex && ['paused', 'faulted', 'failed'].includes(ex.state) ? (ex.fault || ex.failure_reason || ex.reason || ex.state) : null;
   $('fault-banner').hidden = !fault;
   $('fault-banner').textContent = fault ? `Cell stopped: ${fault}` : '';
   if (state.geometry) renderBars();
@@ -246,7 +302,7 @@ function renderJob() {
   $('job-box').hidden = !j;
   if (!j) return;
   const p = j.progress || {};
-  const total = p.bars_total || 0, done = p.bars_done ?? p.bars_planned ?? 0;
+  const total = p.total ?? p.bars_total ?? 0, done = p.done ?? p.bars_done ?? 0;
   $('job-progress').value = j.state === 'succeeded' ? 1 : (total ? done / total : 0);
   let text = `Job ${j.id}: ${j.state}`;
   if (total) text += ` — ${done} of ${total} bars`;
@@ -345,20 +401,22 @@ function onEvent(ev) {
     renderJob();
     if (d.state && ['succeeded', 'failed', 'cancelled'].includes(d.state)) refreshJob();
   }
-  if ((ev.topic === 'twin' || ev.topic === 'execution') && state.cage) {
-    if (d.bar !== undefined && d.status) {
-      const bars = state.twin?.bars || [];
-      const b = bars.find((x) => x.bar === d.bar);
-      if (b) { Object.assign(b, d); applyTwin(); } else loadTwin();
+  if (ev.topic === 'twin' && state.cage && d.cage_version_id === state.cage.latest_version?.id) {
+    const b = (state.twin?.bars || []).find((x) => x.bar === d.bar_id);
+    if (b) {
+      Object.assign(b, { state: d.state, ties_done: d.ties_done, ties_total: d.ties_total });
+      if (d.reason) b.failure_reason = d.reason;
+      applyTwin();
     } else loadTwin();
   }
+  if (ev.topic === 'execution' && state.cage) loadTwin();
   if (ev.topic === 'cage') loadCages();
 }
 
-function restartStream() {
+function restartStream(after) {
   state.stream?.close();
   state.stream = new EventStream({
-    after: state.stream?.lastSeq ?? 0,
+    after,
     onEvent,
     onStatus: (s) => { $('stream-status').textContent = s; $('stream-status').classList.toggle('live', s === 'live'); },
   });
@@ -367,13 +425,34 @@ $('reconnect').onclick = () => state.stream?.drop();
 
 // ---------- start ----------
 
-(async () => {
+// (Re)starts the dashboard for the current token: who it is, the stream, the cages.
+async function start() {
+  delete document.body.dataset.ready;
+  clearSession();
+  if (!(await refreshSession())) {
+    if (!api.token() && !devOpen && !$('login-dialog').open) openLogin();
+    document.body.dataset.ready = 'signed-out';
+    return;
+  }
+  let after = 0;
+  try {
+    const { body } = await api.get('/healthz');
+    after = body.last_event_seq ?? 0;  // what is already in the database is loaded below
+  } catch { /* the stream then replays from the start */ }
+  restartStream(after);
   try {
     const { body } = await api.get('/api/v1/cells/default');
     view.setCell(body);
   } catch { /* the cell arrives with the first cage's geometry */ }
-  await refreshSession();
-  restartStream();
   await loadCages();
   if (state.cages.length) await openCage(state.cages[0].id);
+  document.body.dataset.ready = 'signed-in';  // the first view is complete (tests wait for it)
+}
+
+(async () => {
+  try {
+    const { body } = await api.get('/healthz');
+    devOpen = !!body.dev_open;
+  } catch { /* offline: start() shows it */ }
+  await start();
 })();

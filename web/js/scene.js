@@ -79,7 +79,8 @@ export class CellView {
     this.cellGroup = new THREE.Group();
     this.cageGroup = new THREE.Group();
     this.heldGroup = new THREE.Group();
-    this.scene.add(this.cellGroup, this.cageGroup, this.heldGroup);
+    this.selectionGroup = new THREE.Group();
+    this.scene.add(this.cellGroup, this.cageGroup, this.heldGroup, this.selectionGroup);
     this.robots = [];
     this.bars = new Map();      // bar id -> {group mesh, vertex range, base colour}
     this.faceToBar = [];        // per group mesh: Int32Array face index -> bar id
@@ -162,6 +163,8 @@ export class CellView {
   // diameter_m, centerline_m: [[x,y,z],...] (cage frame)}], supports: [...]}.
   setCage(geometry) {
     this.cageGroup.clear();
+    this.selectionGroup.clear();
+    this.selected = undefined;
     this.bars.clear();
     this.meshes = [];
     this.geometry = geometry;
@@ -238,11 +241,23 @@ export class CellView {
     this.paintBar(id);
   }
 
+  // Selects bar `id`: brightened, and outlined by a thicker translucent tube so that a thin bar
+  // stands out in a dense cage.
   select(id) {
     const before = this.selected;
     this.selected = id;
     if (before !== undefined) this.paintBar(before);
     this.paintBar(id);
+    this.selectionGroup.clear();
+    const bar = this.geometry?.bars.find((b) => b.id === id);
+    if (!bar || bar.centerline_m.length < 2 || this.bars.get(id)?.hidden) return;
+    const curve = new THREE.CatmullRomCurve3(bar.centerline_m.map((p) => new THREE.Vector3(...p)), false, 'centripetal', 0);
+    const tube = new THREE.TubeGeometry(curve, Math.min(400, Math.max(8, bar.centerline_m.length * 2)),
+      Math.max(bar.diameter_m * 1.6, 0.012), 10, false);
+    const mesh = new THREE.Mesh(tube, new THREE.MeshBasicMaterial({ color: 0xfde047, transparent: true, opacity: 0.55, depthWrite: false }));
+    mesh.applyMatrix4(this.X_CellCage);
+    mesh.raycast = () => {};  // picking goes to the bar itself
+    this.selectionGroup.add(mesh);
   }
 
   // The bar carried by the robots, drawn separately at its cell pose.
@@ -263,31 +278,95 @@ export class CellView {
     this.heldGroup.add(mesh);
   }
 
-  fitToView() {
-    const box = new THREE.Box3().setFromObject(this.cageGroup.children.length ? this.cageGroup : this.cellGroup);
-    if (box.isEmpty()) return;
-    const center = box.getCenter(new THREE.Vector3());
-    const size = box.getSize(new THREE.Vector3()).length();
-    this.controls.target.copy(center);
-    this.camera.position.copy(center.clone().add(new THREE.Vector3(0.9, -1.2, 0.9).multiplyScalar(size)));
-    this.camera.near = size / 100;
-    this.camera.far = size * 100;
-    this.camera.updateProjectionMatrix();
+  // Removes the cage (signed out, or before another cage loads).
+  clearCage() {
+    this.cageGroup.clear();
+    this.selectionGroup.clear();
+    this.heldGroup.clear();
+    this.bars.clear();
+    this.meshes = [];
+    this.geometry = null;
+    this.selected = undefined;
   }
 
-  pick(event) {
-    if (!this.meshes?.length) return;
-    const rect = this.canvas.getBoundingClientRect();
-    const ndc = new THREE.Vector2(((event.clientX - rect.left) / rect.width) * 2 - 1,
-      -((event.clientY - rect.top) / rect.height) * 2 + 1);
+  // Frames the cage (else the cell): looks at it from the front-left and above, across its
+  // longest horizontal extent, from just far enough that every corner of its box is in view.
+  fitToView() {
+    const target = this.cageGroup.children.length ? this.cageGroup : this.cellGroup;
+    const box = new THREE.Box3().setFromObject(target);
+    if (box.isEmpty()) return;
+    const center = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3());
+    // Viewing direction: perpendicular to the long horizontal axis, 35 degrees from above (under
+    // the gantry bridges), turned 25 degrees so that the ends read in depth.
+    const alongX = size.x >= size.y;
+    const side = alongX ? new THREE.Vector3(0, -1, 0) : new THREE.Vector3(1, 0, 0);
+    const along = alongX ? new THREE.Vector3(1, 0, 0) : new THREE.Vector3(0, 1, 0);
+    const dir = side.multiplyScalar(Math.cos(0.44)).add(along.multiplyScalar(-Math.sin(0.44)));
+    dir.multiplyScalar(Math.cos(0.61)).add(new THREE.Vector3(0, 0, Math.sin(0.61))).normalize();
+    // Camera basis for that direction (z up), then the distance at which each corner fits.
+    const back = dir.clone();
+    const right = new THREE.Vector3(0, 0, 1).cross(back).normalize();
+    const up = back.clone().cross(right);
+    const tanV = Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    const tanH = tanV * this.camera.aspect;
+    let distance = 0;
+    for (let i = 0; i < 8; i++) {
+      const p = new THREE.Vector3(i & 1 ? box.max.x : box.min.x, i & 2 ? box.max.y : box.min.y,
+        i & 4 ? box.max.z : box.min.z).sub(center);
+      const toward = p.dot(back);  // corners toward the camera need more room
+      distance = Math.max(distance, Math.abs(p.dot(right)) / tanH + toward, Math.abs(p.dot(up)) / tanV + toward);
+    }
+    distance *= 1.08;  // a margin around the cage
+    this.controls.target.copy(center);
+    this.camera.position.copy(center.clone().addScaledVector(back, distance));
+    const extent = size.length();
+    this.camera.near = Math.max(distance - extent, distance / 50) / 4;
+    this.camera.far = distance + extent * 50;
+    this.camera.updateProjectionMatrix();
+    this.controls.update();
+  }
+
+  // The first bar under canvas point (x, y) in CSS pixels, or null.
+  barAt(x, y) {
+    if (!this.meshes?.length) return null;
+    const ndc = new THREE.Vector2((x / this.canvas.clientWidth) * 2 - 1, -(y / this.canvas.clientHeight) * 2 + 1);
     this.raycaster.setFromCamera(ndc, this.camera);
     for (const hit of this.raycaster.intersectObjects(this.meshes, false)) {
       const id = hit.object.userData.faceToBar[hit.faceIndex];
-      if (this.bars.get(id)?.hidden) continue;
-      this.select(id);
-      this.onBarClick?.(id);
-      return;
+      if (!this.bars.get(id)?.hidden) return id;
     }
+    return null;
+  }
+
+  // A whole-pixel point of the canvas where bar `id` is the first bar hit, near the middle of
+  // its centreline, or null. For the end-to-end tests (click a bar) and for debugging.
+  pixelOnBar(id) {
+    const bar = this.geometry?.bars.find((b) => b.id === id);
+    if (!bar) return null;
+    const pts = bar.centerline_m;
+    const mid = new THREE.Vector3(...pts[Math.floor(pts.length / 2)]);
+    if (pts.length === 2) mid.lerp(new THREE.Vector3(...pts[0]), 0.5);
+    const v = mid.applyMatrix4(this.X_CellCage).project(this.camera);
+    const cx = Math.round(((v.x + 1) / 2) * this.canvas.clientWidth);
+    const cy = Math.round(((1 - v.y) / 2) * this.canvas.clientHeight);
+    for (let r = 0; r <= 4; r++) {
+      for (let dx = -r; dx <= r; dx++) {
+        for (let dy = -r; dy <= r; dy++) {
+          if (Math.max(Math.abs(dx), Math.abs(dy)) !== r) continue;
+          if (this.barAt(cx + dx, cy + dy) === id) return { x: cx + dx, y: cy + dy };
+        }
+      }
+    }
+    return null;
+  }
+
+  pick(event) {
+    const rect = this.canvas.getBoundingClientRect();
+    const id = this.barAt(event.clientX - rect.left, event.clientY - rect.top);
+    if (id === null) return;
+    this.select(id);
+    this.onBarClick?.(id);
   }
 }
 

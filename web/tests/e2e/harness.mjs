@@ -1,7 +1,7 @@
 // End-to-end harness: starts the real rebarcell-server on 127.0.0.1 with a free port and a
 // temporary database, creates tokens, and drives Debian's chromium with playwright-core.
 import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, readFileSync, existsSync, mkdirSync } from 'node:fs';
+import { mkdtempSync, readFileSync, existsSync, mkdirSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
@@ -28,11 +28,11 @@ export async function startServer({ workers = 1 } = {}) {
   const db = path.join(dir, 'test.db');
   const portFile = path.join(dir, 'port');
   // Tokens are created before the server starts (the CLI opens the same database).
-  execFileSync(SERVER, ['token', 'create', '--db', db, '--role', 'viewer'], { encoding: 'utf8' });
   const engineer = createToken(db, 'engineer');
   const viewer = createToken(db, 'viewer');
   const proc = spawn(SERVER, ['--db', db, '--port', '0', '--port-file', portFile,
-    '--web', path.join(ROOT, 'web'), '--workers', String(workers)], { stdio: ['ignore', 'pipe', 'pipe'] });
+    '--web', path.join(ROOT, 'web'), '--cell', path.join(ROOT, 'cells', 'default.json'),
+    '--workers', String(workers), '--access-log', path.join(dir, 'access.log')], { stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   proc.stdout.on('data', (d) => { log += d; });
   proc.stderr.on('data', (d) => { log += d; });
@@ -48,6 +48,7 @@ export async function startServer({ workers = 1 } = {}) {
     async stop() {
       proc.kill('SIGTERM');
       await new Promise((r) => { if (proc.exitCode !== null) r(); else proc.on('exit', r); });
+      rmSync(dir, { recursive: true, force: true });
     },
   };
 }
@@ -74,16 +75,41 @@ export async function launchBrowser() {
   });
 }
 
-// Opens the dashboard signed in with `token`; collects console errors into page.errors.
+// Opens the dashboard, signed in with `token` (stored in sessionStorage as the sign-in dialog
+// does; null: not signed in). Collects console errors and uncaught exceptions into page.errors.
 export async function openDashboard(browser, server, token) {
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
-  await context.addInitScript((t) => { sessionStorage.setItem('rebarcell.token', t); }, token);
+  if (token) {
+    await context.addInitScript((t) => {
+      if (!sessionStorage.getItem('rebarcell.token')) sessionStorage.setItem('rebarcell.token', t);
+    }, token);
+  }
   const page = await context.newPage();
   page.errors = [];
   page.on('console', (m) => { if (m.type() === 'error') page.errors.push(m.text()); });
-  page.on('pageerror', (e) => page.errors.push(String(e)));
+  page.on('pageerror', (e) => page.errors.push(`uncaught: ${e.stack || e}`));
+  page.on('requestfailed', (r) => page.errors.push(`request failed: ${r.method()} ${r.url()} ${r.failure()?.errorText}`));
   await page.goto(server.base + '/');
+  await waitReady(page);
   return page;
+}
+
+// Waits until the dashboard finished (re)starting: signed in with the cages loaded and the first
+// cage shown, or signed out.
+export async function waitReady(page) {
+  await page.waitForFunction(() => document.body.dataset.ready !== undefined, null, { timeout: 30000 });
+}
+
+// Asserts that the console shows no error except the ones a flow provokes on purpose: Chromium
+// logs every HTTP error status a page receives ("Failed to load resource: the server responded
+// with a status of 422"), so a flow that uploads a bad file lists /status of 422/ here. Every
+// expected pattern must have been seen and every error must match one.
+export function assertConsole(page, expected = []) {
+  const unexpected = page.errors.filter((e) => !expected.some((re) => re.test(e)));
+  if (unexpected.length) throw new Error(`console errors:\n  ${unexpected.join('\n  ')}`);
+  for (const re of expected) {
+    if (!page.errors.some((e) => re.test(e))) throw new Error(`the expected console error ${re} was not logged`);
+  }
 }
 
 // Saves a screenshot and checks that the 3D canvas shows more than its background colour.
