@@ -242,7 +242,12 @@ void StreamClient(std::uint16_t port, const std::string& token, FanOut& out, std
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  // --soak-seconds N (default 120, the 2-minute soak of issue [SRV]; shorter for a quick look).
+  int soak_s = 120;
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (std::string(argv[i]) == "--soak-seconds") soak_s = std::clamp(std::atoi(argv[i + 1]), 10, 600);
+  }
   char tmpl[] = "/tmp/rbc-bench-server-XXXXXX";
   if (!mkdtemp(tmpl)) return 1;
   const std::string dir = tmpl;
@@ -331,7 +336,9 @@ int main() {
                 p99 < 50 ? "met" : "NOT met");
   }
 
-  // 4. Soak: everything at once for 30 s, RSS every second.
+  // 4. Soak: everything at once for `soak_s` seconds (wrk in runs of at most 30 s), RSS every
+  // second. Flat = the RSS at the end within 10 % of the RSS after a 10 s warm-up, and the
+  // least-squares slope over the second half under 1 % of that RSS per minute.
   {
     std::atomic<bool> stop{false};
     FanOut out;
@@ -341,25 +348,50 @@ int main() {
     std::atomic<int> errors{0};
     std::thread ingest(Ingest, port, std::cref(s), std::ref(next_seq), 100, std::ref(stop), std::ref(acked), std::ref(errors));
     std::vector<long> rss;
+    std::atomic<bool> sampling{true};
     std::thread sampler([&] {
-      for (int i = 0; i < 30 && !stop; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int i = 0; sampling; ++i) {
         rss.push_back(RssKb(pid));
-        std::this_thread::sleep_for(std::chrono::seconds(1));
+        std::this_thread::sleep_until(t0 + std::chrono::seconds(i + 1));
       }
     });
-    const auto soak = RunWrk(port, twin, s.viewer, 30);
-    stop = true;
+    double requests = 0;
+    for (int left = soak_s; left > 0; left -= 30) {
+      const auto run = RunWrk(port, twin, s.viewer, std::min(left, 30));
+      requests += run.rps * std::min(left, 30);
+    }
+    sampling = false;
     sampler.join();
+    stop = true;
     ingest.join();
     for (auto& t : streams) t.join();
-    const long first = rss.size() > 5 ? rss[5] : (rss.empty() ? 0 : rss.front());
+    const std::size_t warm = std::min<std::size_t>(10, rss.empty() ? 0 : rss.size() - 1);
+    const long first = rss.empty() ? 0 : rss[warm];
     const long last = rss.empty() ? 0 : rss.back();
     const long peak = rss.empty() ? 0 : *std::max_element(rss.begin(), rss.end());
     const double growth = first > 0 ? 100.0 * static_cast<double>(last - first) / static_cast<double>(first) : 0;
-    std::printf("soak 30 s (wrk twin %.0f req/s + ingestion %lld events + 20 streams): RSS after warm-up %ld KiB, end %ld KiB, peak %ld KiB, growth %.1f %%  [target flat (|growth| < 10 %%): %s]\n",
-                soak.rps, static_cast<long long>(acked.load()), first, last, peak, growth,
-                std::abs(growth) < 10 ? "met" : "NOT met");
-    std::printf("RSS samples (KiB):");
+    // Slope of RSS over the second half (KiB per minute), least squares.
+    double slope = 0;
+    {
+      const std::size_t a = rss.size() / 2, n = rss.size() - a;
+      if (n >= 3) {
+        double sx = 0, sy = 0, sxx = 0, sxy = 0;
+        for (std::size_t i = a; i < rss.size(); ++i) {
+          const double x = static_cast<double>(i), y = static_cast<double>(rss[i]);
+          sx += x; sy += y; sxx += x * x; sxy += x * y;
+        }
+        const double dn = static_cast<double>(n);
+        slope = 60.0 * (dn * sxy - sx * sy) / (dn * sxx - sx * sx);
+      }
+    }
+    const double slope_pct = first > 0 ? 100.0 * slope / static_cast<double>(first) : 0;
+    const bool flat = std::abs(growth) < 10 && slope_pct < 1;
+    std::printf("soak %d s (wrk twin %.0f requests in total + ingestion %lld events + 20 streams): RSS after 10 s %ld KiB, end %ld KiB, peak %ld KiB, growth %.1f %%, second-half slope %.0f KiB/min (%.2f %%/min)  [target flat (|growth| < 10 %%, slope < 1 %%/min): %s]\n",
+                soak_s, requests, static_cast<long long>(acked.load()), first, last, peak, growth, slope, slope_pct,
+                flat ? "met" : "NOT met");
+    if (soak_s < 120) std::printf("(soak shortened to %d s from the 2-minute target by --soak-seconds)\n", soak_s);
+    std::printf("RSS samples (KiB, 1 s apart):");
     for (auto v : rss) std::printf(" %ld", v);
     std::printf("\n");
   }
