@@ -198,6 +198,12 @@ struct Run {
   Hit best;
 
   bool Present(int bar) const { return bar != held_bar && q.present.test(bar); }
+  // Fixed body f stands in the scene (every non-support; a support unless the query's support
+  // mask leaves it out).
+  bool FixedPresent(int f) const {
+    const int s = w.fixed_support[f];
+    return s < 0 || q.supports_present.size() == 0 || q.supports_present.test(s);
+  }
 
   bool AllowedRobotBar(const BodyData& body, int bar, bool is_held) const {
     if (body.kind == BodyKind::kGripperJaw && is_held && q.held) {
@@ -257,6 +263,7 @@ struct Run {
              kTouchDistanceM);
   }
   void MovingVsFixed(int slot, int f) {
+    if (!FixedPresent(f)) return;
     Consider(ctx.moving[slot], Cell(w.moving_bodies[slot]), -1, w.fixed_prims[f], Cell(w.fixed_bodies[f]), -1,
              false, kTouchDistanceM);
   }
@@ -274,6 +281,7 @@ struct Run {
     Consider(ctx.held[h], Held(), h, ctx.moving[slot], Cell(w.moving_bodies[slot]), -1, false, kTouchDistanceM);
   }
   void HeldVsFixed(int h, int f) {
+    if (!FixedPresent(f)) return;
     const BodyKind k = w.bodies[w.fixed_bodies[f]].kind;
     if (k == BodyKind::kSupport || k == BodyKind::kFixture) {
       Consider(ctx.held[h], Held(), h, w.fixed_prims[f], Cell(w.fixed_bodies[f]), -1, true,
@@ -386,6 +394,13 @@ void CheckMask(const CollisionWorld& world, const BarMask& mask) {
   }
 }
 
+void CheckSupportMask(const CollisionWorld& world, const BarMask& mask) {
+  if (mask.size() != 0 && mask.size() != world.num_supports()) {
+    throw std::logic_error("collision query: support mask has " + std::to_string(mask.size()) +
+                           " supports, the world has " + std::to_string(world.num_supports()));
+  }
+}
+
 int ResolveBar(const CollisionWorld& world, model::RebarId id, const char* what) {
   const int b = world.bar_index(id);
   if (b < 0) {
@@ -400,6 +415,7 @@ void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::ve
              const StateQuery& query, Run* run) {
   const WorldData& w = world.data();
   CheckMask(world, query.present);
+  CheckSupportMask(world, query.supports_present);
   if (!run->with_robots) {
     if (!query.held || query.held->carrier_robot >= 0) {
       throw std::logic_error("collision query: a bar-alone check needs a bar fixed in the cell");
@@ -596,6 +612,18 @@ std::string QueryText(const CollisionWorld& world, const StateQuery& query) {
       s += "]";
     }
   }
+  if (query.supports_present.size() == world.num_supports() &&
+      query.supports_present.count() < world.num_supports()) {
+    s += "; supports present " + std::to_string(query.supports_present.count()) + "/" +
+         std::to_string(world.num_supports()) + ", absent [";
+    bool first = true;
+    for (int i = 0; i < world.num_supports(); ++i) {
+      if (query.supports_present.test(i)) continue;
+      s += (first ? "" : ", ") + std::to_string(i);
+      first = false;
+    }
+    s += "]";
+  }
   return s;
 }
 
@@ -759,8 +787,14 @@ CollisionReport CheckPoses(const CollisionWorld& world, QueryContext& context,
 
 CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context, model::RebarId bar,
                              const geometry::RigidTransform& X_CellRebar, const BarMask& present, ReportMode mode) {
+  return CheckBarPose(world, context, bar, X_CellRebar, present, BarMask(), mode);
+}
+
+CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context, model::RebarId bar,
+                             const geometry::RigidTransform& X_CellRebar, const BarMask& present,
+                             const BarMask& supports_present, ReportMode mode) {
   CheckWorldMatches(world, context);
-  const StateQuery query{present, HeldBar::InCell(bar, X_CellRebar, {}), {}};
+  const StateQuery query{present, HeldBar::InCell(bar, X_CellRebar, {}), {}, supports_present};
   QueryContext::Impl& ctx = context.impl();
   Run run(world.data(), ctx, query);
   run.purpose = Purpose::kCheck;

@@ -63,6 +63,12 @@ struct StateQuery {
   BarMask present;  // size must equal world.num_bars()
   std::optional<HeldBar> held;
   std::optional<ActiveTie> tie;
+  // Which cage supports (bit i: model::Cage::supports[i]) stand in the scene. Size 0 (the
+  // default): every support is present, as for a query without this field. Otherwise its size
+  // must equal world.num_supports(); an absent support is checked against nothing. A real cell
+  // places supports during the build (the chairs of a top mat after the bottom mat), so the
+  // planner passes the supports standing when the bar is installed.
+  BarMask supports_present = BarMask();
 };
 
 enum class ReportMode {
@@ -117,6 +123,11 @@ CollisionReport CheckPoses(const CollisionWorld& world, QueryContext& context,
 CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context, model::RebarId bar,
                              const geometry::RigidTransform& X_CellRebar, const BarMask& present,
                              ReportMode mode = ReportMode::kFirstCollision);
+// The same with only the supports in `supports_present` standing (StateQuery::supports_present:
+// size 0 = all, else world.num_supports()).
+CollisionReport CheckBarPose(const CollisionWorld& world, QueryContext& context, model::RebarId bar,
+                             const geometry::RigidTransform& X_CellRebar, const BarMask& present,
+                             const BarMask& supports_present, ReportMode mode = ReportMode::kFirstCollision);
 
 // Checks the cell state q (world.kinematics() joint order; 27 joints for the default cell).
 // Throws std::logic_error when the world has no kinematics or q has the wrong size or a NaN.

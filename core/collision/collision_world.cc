@@ -317,6 +317,7 @@ CollisionWorld::CollisionWorld(CellCollisionGeometry cell, std::shared_ptr<const
   w->cell = std::move(cell);
 
   // Cage supports: fixed boxes.
+  w->fixed_support.assign(w->fixed_bodies.size(), -1);
   for (const model::Support& s : cage.supports) {
     if (!(s.size_m.array() >= 0.0).all() || !Finite(s.size_m)) {
       throw std::invalid_argument("collision world: support " + s.name + ": size must be finite and >= 0");
@@ -329,6 +330,7 @@ CollisionWorld::CollisionWorld(CellCollisionGeometry cell, std::shared_ptr<const
     b.half_nominal = s.size_m / 2.0;
     b.half = b.half_nominal.array() + o.structure_margin_m;
     w->fixed_bodies.push_back(static_cast<int>(w->bodies.size()));
+    w->fixed_support.push_back(w->num_supports++);
     w->bodies.push_back(std::move(b));
   }
   for (const int i : w->fixed_bodies) {
@@ -397,6 +399,14 @@ int CollisionWorld::num_bodies() const { return static_cast<int>(data_->bodies.s
 const std::string& CollisionWorld::body_name(int body) const { return data_->bodies.at(body).name; }
 BodyKind CollisionWorld::body_kind(int body) const { return data_->bodies.at(body).kind; }
 int CollisionWorld::body_robot(int body) const { return data_->bodies.at(body).robot; }
+int CollisionWorld::num_supports() const { return data_->num_supports; }
+int CollisionWorld::support_body(int support) const {
+  if (support < 0 || support >= data_->num_supports) return -1;
+  for (std::size_t f = 0; f < data_->fixed_support.size(); ++f) {
+    if (data_->fixed_support[f] == support) return data_->fixed_bodies[f];
+  }
+  return -1;
+}
 int CollisionWorld::num_bars() const { return static_cast<int>(data_->bars.size()); }
 int CollisionWorld::num_bar_capsules() const { return static_cast<int>(data_->segs.size()); }
 int CollisionWorld::bar_index(model::RebarId id) const {

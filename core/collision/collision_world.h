@@ -119,6 +119,11 @@ class CollisionWorld {
   BodyKind body_kind(int body) const;
   int body_robot(int body) const;
 
+  // Cage supports (model::Cage::supports, in that order) are cell bodies of kind kSupport.
+  int num_supports() const;
+  // Cell body index of support `support` (index into model::Cage::supports), or -1.
+  int support_body(int support) const;
+
   int num_bars() const;
   int num_bar_capsules() const;
   // Index of the bar with id `id`, or -1.

@@ -91,6 +91,9 @@ struct WorldData {
   std::vector<int> moving_bodies;  // indices into bodies
   std::vector<int> fixed_bodies;   // indices into bodies
   std::vector<Prim> fixed_prims;   // parallel to fixed_bodies, in the cell
+  // Parallel to fixed_bodies: the body's index in model::Cage::supports, or -1 (not a support).
+  std::vector<int> fixed_support;
+  int num_supports = 0;
   // Pairs (i, j), i < j, of moving bodies that are checked against each other.
   std::vector<std::pair<int, int>> moving_pairs;
   // Slots (indices into moving_bodies) grouped per robot: its gantry boxes, and the rest.

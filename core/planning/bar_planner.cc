@@ -127,6 +127,13 @@ class Planner {
   void Add(DeconstructionKind kind, MotionKind motion, std::vector<Waypoint> waypoints,
            const BarScene& scene, std::optional<model::RobotIndex> robot,
            std::optional<model::TieId> tie, bool tie_contact, bool in_place);
+  // Carry samples (robot 0, robot 2) that break the gantry order (the outer robots two
+  // separations apart, the middle one between them): robot 3's x is redrawn in the part of its
+  // reach around its next grip that keeps the order, else robot 1's. False when neither has room.
+  bool KeepGantryOrder(std::vector<CarryGrip>& grips, const RigidTransform& X_next);
+  // Both grippers back from the bar in the fixture along -tool z, from `at`; the dense path in
+  // let_go_ (true) or why not.
+  bool LetGo(const Waypoint& at, std::string* why);
 
   const CellModel& cell_;
   const col::CollisionWorld& world_;
@@ -142,6 +149,7 @@ class Planner {
   const model::Rebar* rebar_ = nullptr;
   int bar_index_ = -1;
   col::BarMask present_;
+  col::BarMask supports_;  // the supports standing (size 0: all)
   RigidTransform X_BarGrip_[kNumRobots];
   RigidTransform X_placed_;
   RigidTransform X_fixture_;
@@ -152,6 +160,7 @@ class Planner {
   std::vector<DeconstructionSegment> decon_;
   Waypoint cur_;
   std::vector<int> gripping_now_;
+  std::vector<Waypoint> let_go_;  // the last successful LetGo
 };
 
 bool Planner::Fail(PlanStatus status, const std::string& what, const CellQ* q) {
@@ -170,6 +179,7 @@ bool Planner::Fail(PlanStatus status, const std::string& what, const CellQ* q) {
 col::StateQuery Planner::Query(const BarScene& s, const RigidTransform& X_CellBar) const {
   col::StateQuery query;
   query.present = present_;
+  query.supports_present = supports_;
   if (s.carried) {
     const int carrier = s.gripping.front();
     query.held = col::HeldBar::AtTcp(task_.bar, carrier, X_BarGrip_[carrier].inverse(),
@@ -230,6 +240,15 @@ bool Planner::Setup() {
                                                          " is not in the collision world");
     present_.set(i, true);
   }
+  if (!task_.supports_present.empty()) {
+    if (static_cast<int>(task_.supports_present.size()) != world_.num_supports()) {
+      return Fail(PlanStatus::kInvalidTask, "the task lists " + std::to_string(task_.supports_present.size()) +
+                                                " supports, the collision world has " +
+                                                std::to_string(world_.num_supports()));
+    }
+    supports_ = col::BarMask(world_.num_supports(), false);
+    for (int i = 0; i < world_.num_supports(); ++i) supports_.set(i, task_.supports_present[static_cast<std::size_t>(i)]);
+  }
   bool have[kNumRobots] = {false, false, false};
   for (const model::GripPoint& g : task_.grips) {
     if (g.robot < 0 || g.robot >= kNumRobots) continue;
@@ -267,7 +286,9 @@ bool Planner::Setup() {
       if (present_.test(i)) top = std::max(top, q.z() + 0.5 * b.diameter_m);
     }
   }
-  for (const model::Support& s : cage_.supports) {
+  for (std::size_t si = 0; si < cage_.supports.size(); ++si) {
+    if (supports_.size() != 0 && !supports_.test(static_cast<int>(si))) continue;
+    const model::Support& s = cage_.supports[si];
     const RigidTransform X = world_.X_CellCage() * s.X_CageSupport;
     top = std::max(top, X.translation().z() + 0.5 * s.size_m.z());
   }
@@ -305,7 +326,7 @@ bool Planner::Setup() {
     return out;
   };
   scene.collides = [&](const RigidTransform& X) -> std::optional<NeighbourDistance> {
-    const col::CollisionReport rep = col::CheckBarPose(world_, ctx_, task_.bar, X, present_);
+    const col::CollisionReport rep = col::CheckBarPose(world_, ctx_, task_.bar, X, present_, supports_);
     if (rep.valid) return std::nullopt;
     NeighbourDistance n;
     const col::CollisionPair& c = rep.collisions.front();
@@ -881,6 +902,26 @@ bool Planner::PlanTiePhase() {
   return true;
 }
 
+bool Planner::KeepGantryOrder(std::vector<CarryGrip>& grips, const RigidTransform& X_next) {
+  const double sep = cell_.description().min_gantry_x_separation_m;
+  const double need = 2.0 * sep + 1e-6;
+  Eigen::Vector3d& g0 = grips[0].gantry_goal;
+  Eigen::Vector3d& g2 = grips[1].gantry_goal;
+  if (g2.x() - g0.x() >= need) return true;
+  for (int r : {2, 0}) {
+    const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_next * X_BarGrip_[r]);
+    const double reach = cell_.opw_arm(r).params.reach_m();
+    const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
+    double lo = std::max(lx.lower, wc.x() - reach), hi = std::min(lx.upper, wc.x() + reach);
+    if (r == 2) lo = std::max(lo, g0.x() + need);
+    if (r == 0) hi = std::min(hi, g2.x() - need);
+    if (lo > hi) continue;
+    (r == 2 ? g2 : g0).x() = rng_.Uniform(lo, hi);
+    return true;
+  }
+  return false;
+}
+
 bool Planner::PlanTransport() {
   // §5.4: depth-first search along the rebar path with mode-3 interpolation between waypoints,
   // a fixed number of gantry samples per waypoint, backtracking.
@@ -899,7 +940,14 @@ bool Planner::PlanTransport() {
 
   // Recursive search; depth = number of rebar waypoints.
   std::function<bool(int)> dfs = [&](int k) -> bool {
-    if (k == K) return true;
+    if (k == K) {
+      // The grippers must be able to let go in the fixture from this configuration; if not,
+      // backtrack to other gantry samples for the last waypoints.
+      std::string why;
+      if (LetGo(path.back(), &why)) return true;
+      last_why = "the grippers cannot leave the bar in the fixture: " + why;
+      return false;
+    }
     if (stop_.stop_requested()) return false;
     if (++expansions > p_.transport.max_expansions ||
         stats_.collision_checks - checks_at_start > p_.transport.max_collision_checks) {
@@ -940,6 +988,7 @@ bool Planner::PlanTransport() {
         grips.push_back({r, X_BarGrip_[r], g});
       }
       if (!sampled) continue;
+      if (c > 0 && !KeepGantryOrder(grips, X_next)) continue;
       InterpolationResult res =
           InterpolateBarCarry(cell_, w, X_next, grips, lever_, p_.interpolation, check, adjust);
       stats_.ik_calls += res.ik_calls;
@@ -979,24 +1028,35 @@ bool Planner::PlanTransport() {
   return true;
 }
 
-bool Planner::PlanFixtureAndHome() {
-  // Let go at the fixture: both grippers back along -tool z.
+bool Planner::LetGo(const Waypoint& at, std::string* why) {
   const BarScene both{{0, 2}, false, nullptr};
   std::vector<LinearTcpTarget> targets;
   for (int r : kPlacingRobots) {
-    targets.push_back({r, cur_.q.segment<3>(RobotOffset(r)),
+    targets.push_back({r, at.q.segment<3>(RobotOffset(r)),
                        X_fixture_ * X_BarGrip_[r] * TransZ(-p_.transport.grasp_approach_m)});
   }
-  InterpolationResult lin = InterpolateLinearTcp(cell_, cur_, targets, p_.interpolation,
+  InterpolationResult lin = InterpolateLinearTcp(cell_, at, targets, p_.interpolation,
                                                  MakeCheck(both), MiddleFollows());
   stats_.ik_calls += lin.ik_calls;
   if (!lin.ok()) {
-    return Fail(PlanStatus::kNoTransportPath,
-                std::string("the grippers cannot leave the bar in the fixture: ") +
-                    ToString(lin.failure) + " (" + lin.detail + ")",
-                &cur_.q);
+    let_go_.clear();
+    *why = std::string(ToString(lin.failure)) + " (" + lin.detail + ")";
+    return false;
   }
-  Add(DeconstructionKind::kLetGoAtFixture, MotionKind::kLinearTcp, std::move(lin.waypoints), both,
+  let_go_ = std::move(lin.waypoints);
+  return true;
+}
+
+bool Planner::PlanFixtureAndHome() {
+  // Let go at the fixture: both grippers back along -tool z.
+  const BarScene both{{0, 2}, false, nullptr};
+  std::string why;
+  // The search ended with a successful LetGo from its last state (cur_).
+  if (let_go_.empty() && !LetGo(cur_, &why)) {
+    return Fail(PlanStatus::kNoTransportPath,
+                "the grippers cannot leave the bar in the fixture: " + why, &cur_.q);
+  }
+  Add(DeconstructionKind::kLetGoAtFixture, MotionKind::kLinearTcp, std::move(let_go_), both,
       std::nullopt, std::nullopt, false, false);
   // Home: both placing robots together when the joint-space move is free, else one by one.
   const BarScene none{{}, false, nullptr};

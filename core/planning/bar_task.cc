@@ -1,8 +1,52 @@
 #include "core/planning/bar_task.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace rebarcell::planning {
+
+std::vector<int> SupportEntryPositions(const model::Cage& cage) {
+  std::vector<int> entry(cage.supports.size(), 0);
+  if (!cage.supplementary) return entry;
+  const std::vector<model::RebarId>& order = cage.supplementary->installation_order;
+  constexpr double kTouchM = 0.003;
+  constexpr double kStepM = 0.005;
+  for (std::size_t si = 0; si < cage.supports.size(); ++si) {
+    const model::Support& sup = cage.supports[si];
+    const geometry::RigidTransform X_SupportCage = sup.X_CageSupport.inverse();
+    const Eigen::Vector3d h = 0.5 * sup.size_m;
+    int first_on_top = -1, last_below = -1;
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      const model::Rebar* bar = cage.FindBar(order[k]);
+      if (bar == nullptr) continue;
+      const double r = 0.5 * bar->diameter_m;
+      const geometry::RigidTransform X_SupportRebar = X_SupportCage * bar->X_CageRebar;
+      const std::vector<Eigen::Vector3d> pts = bar->SampledCenterline_Rebar().points;
+      bool top = false, bottom = false;
+      for (std::size_t i = 0; i + 1 < pts.size() && !(top && bottom); ++i) {
+        const Eigen::Vector3d a = X_SupportRebar * pts[i], b = X_SupportRebar * pts[i + 1];
+        const int n = 1 + static_cast<int>(std::ceil((b - a).norm() / kStepM));
+        for (int j = 0; j <= n; ++j) {
+          const Eigen::Vector3d p = a + (b - a) * (static_cast<double>(j) / n);
+          if (std::abs(p.x()) > h.x() + r || std::abs(p.y()) > h.y() + r) continue;
+          if (std::abs(p.z() - r - h.z()) <= kTouchM) top = true;
+          if (std::abs(p.z() + r + h.z()) <= kTouchM) bottom = true;
+        }
+      }
+      if (top && first_on_top < 0) first_on_top = static_cast<int>(k);
+      if (bottom) last_below = static_cast<int>(k);
+    }
+    entry[si] = first_on_top >= 0 ? first_on_top : last_below >= 0 ? last_below + 1 : 0;
+  }
+  return entry;
+}
+
+std::vector<bool> SupportsStanding(const model::Cage& cage, int position) {
+  const std::vector<int> entry = SupportEntryPositions(cage);
+  std::vector<bool> out(entry.size());
+  for (std::size_t i = 0; i < entry.size(); ++i) out[i] = entry[i] <= position;
+  return out;
+}
 
 BarTaskResult MakeBarTask(const model::Cage& cage, model::RebarId bar) {
   BarTaskResult out;
@@ -25,6 +69,8 @@ BarTaskResult MakeBarTask(const model::Cage& cage, model::RebarId bar) {
     return out;
   }
   out.task.installed_before.assign(s.installation_order.begin(), it);
+  out.task.supports_present =
+      SupportsStanding(cage, static_cast<int>(it - s.installation_order.begin()));
   for (const model::GripPoint& g : s.grips) {
     if (g.bar == bar) out.task.grips.push_back(g);
   }

@@ -17,7 +17,23 @@ struct BarTask {
   std::vector<model::GripPoint> grips;           // one per placing robot (robots 0 and 2)
   std::vector<model::TiePoint> ties;             // in the order they are made (build order)
   std::vector<model::Release> releases;
+  // Per model::Cage::supports: whether the support stands in the cell while this bar is
+  // installed (SupportsStanding). Empty: every support stands (a task made by hand).
+  std::vector<bool> supports_present;
 };
+
+// When each cage support enters the cell (docs/decisions.md, "Planning (one bar)"): entry[s] is
+// the position in the installation order from which support s stands. A real cell places a
+// support (a chair of a top mat) just before the first bar that rests on it (touches its top
+// face); a support nothing rests on is placed after the last bar it stands on (touches its
+// bottom face); one that touches no bar stands from the start (0). Touching: the bar's
+// centreline passes over the face's footprint with its surface within 3 mm of the face. Pure
+// function; one entry per support, in order.
+std::vector<int> SupportEntryPositions(const model::Cage& cage);
+
+// Whether each support stands while the bar at `position` of the installation order is
+// installed: entry <= position. Pure function.
+std::vector<bool> SupportsStanding(const model::Cage& cage, int position);
 
 // Every problem with making the task of `bar` from `cage`, each a sentence; empty when fine.
 struct BarTaskResult {

@@ -6,6 +6,8 @@
 #include <optional>
 #include <sstream>
 
+#include "core/planning/bar_task.h"
+
 namespace rebarcell::planning {
 
 namespace col = rebarcell::collision;
@@ -70,6 +72,7 @@ class Checker {
 
   int bar_index_ = -1;
   col::BarMask present_;
+  col::BarMask supports_;  // the supports standing (size 0: all)
   std::map<int, RigidTransform> X_BarGrip_;     // by robot
   std::vector<model::TiePoint> ties_;           // the bar's tie order
   std::map<std::int64_t, int> tie_first_made_;  // tie id -> global waypoint counter
@@ -100,6 +103,13 @@ bool Checker::ReadCage() {
     const int i = world_.bar_index(*b);
     if (i >= 0) present_.set(i, true);
   }
+  // The supports standing when the bar is installed (the same rule the tasks use).
+  const std::vector<bool> standing =
+      SupportsStanding(cage_, static_cast<int>(it - s.installation_order.begin()));
+  if (static_cast<int>(standing.size()) == world_.num_supports()) {
+    supports_ = col::BarMask(world_.num_supports(), false);
+    for (int i = 0; i < world_.num_supports(); ++i) supports_.set(i, standing[static_cast<std::size_t>(i)]);
+  }
   for (const model::GripPoint& g : s.grips) {
     if (g.bar == plan_.bar) X_BarGrip_[g.robot] = g.X_RebarGrip;
   }
@@ -118,6 +128,7 @@ col::StateQuery Checker::QueryFor(const Segment& s, const Waypoint& a, const Way
                                   bool* ok) const {
   col::StateQuery q;
   q.present = present_;
+  q.supports_present = supports_;
   *ok = true;
   std::vector<int> gripping(s.gripping.begin(), s.gripping.end());
   if (SamePose(a.X_CellBar, b.X_CellBar)) {
