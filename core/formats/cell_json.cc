@@ -417,7 +417,7 @@ CellReadResult ReadCellJson(std::string_view text) {
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e400
     rd.Error("", std::string("not valid JSON: ") + e.what());
     return result;
   }

@@ -61,6 +61,11 @@ TEST(CellJsonTest, SyntaxErrorIsOneProblemForTheFile) {
   ASSERT_EQ(r.problems.size(), 1u);
   EXPECT_EQ(r.problems[0].where, "");
   EXPECT_THAT(r.problems[0].message, ::testing::HasSubstr("not valid JSON"));
+  // A number beyond double range is a problem, not an exception.
+  const CellReadResult big = ReadCellJson("{\"format\": 1e400}");
+  EXPECT_FALSE(big.cell);
+  ASSERT_EQ(big.problems.size(), 1u);
+  EXPECT_THAT(big.problems[0].message, ::testing::HasSubstr("not valid JSON"));
 }
 
 TEST(CellJsonTest, ReportsEveryProblemWithItsPointer) {
