@@ -100,6 +100,9 @@ class Planner {
   col::StateQuery Query(const BarScene& s, const RigidTransform& X_CellBar) const;
   EdgeCheck MakeCheck(BarScene s);
   bool StateValid(const CellQ& q, const BarScene& s, const RigidTransform& X_CellBar);
+  // The first colliding pair of a state whose cell limits were already checked; empty when
+  // the state is free. One collision query, for callers that tally why samples fail.
+  std::optional<std::string> CollidingPair(const CellQ& q, const BarScene& s, const RigidTransform& X_CellBar);
   // The tying robot waiting between the outer two (affine in q).
   CellQ Idle(const CellQ& q) const {
     CellQ out = cell_.WithSafePosition(q, kTyingRobot);
@@ -208,6 +211,14 @@ bool Planner::StateValid(const CellQ& q, const BarScene& s, const RigidTransform
   if (!cell_.IsValidState(q)) return false;
   ++stats_.collision_checks;
   return col::IsStateValid(world_, ctx_, Eigen::VectorXd(q), Query(s, X_CellBar));
+}
+
+std::optional<std::string> Planner::CollidingPair(const CellQ& q, const BarScene& s,
+                                                  const RigidTransform& X_CellBar) {
+  ++stats_.collision_checks;
+  const col::CollisionReport rep = col::CheckState(world_, ctx_, Eigen::VectorXd(q), Query(s, X_CellBar));
+  if (rep.valid) return std::nullopt;
+  return FirstPair(rep);
 }
 
 void Planner::Add(DeconstructionKind kind, MotionKind motion, std::vector<Waypoint> waypoints,
@@ -398,10 +409,8 @@ bool Planner::PlanPlaceConfiguration() {
         tally[r].Count("candidates too close to the end of the rails for the gantry order");
         continue;
       }
-      if (!StateValid(q1, BarScene{{r}, false, nullptr}, X_placed_)) {
-        tally[r].Collision("candidates in collision",
-                           FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(q1),
-                                                     Query(BarScene{{r}, false, nullptr}, X_placed_))));
+      if (auto pair = CollidingPair(q1, BarScene{{r}, false, nullptr}, X_placed_)) {
+        tally[r].Collision("candidates in collision", *pair);
         continue;
       }
       cands[r].push_back({g, sols[k]});
@@ -489,8 +498,8 @@ bool Planner::PlanPlaceConfiguration() {
       pair_tally.Count("pairs breaking the gantry order");
       continue;
     }
-    if (!StateValid(q, both, X_placed_)) {
-      pair_tally.Collision("pairs in collision", FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(q), Query(both, X_placed_))));
+    if (auto pair = CollidingPair(q, both, X_placed_)) {
+      pair_tally.Collision("pairs in collision", *pair);
       continue;
     }
     bool ok = true;
@@ -742,9 +751,8 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
         tally.Count("IK solutions breaking a cell limit");
         continue;
       }
-      if (!StateValid(q, scene, X_placed_)) {
-        tally.Collision("IK solutions in collision at the tie",
-                        FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(q), Query(scene, X_placed_))));
+      if (auto pair = CollidingPair(q, scene, X_placed_)) {
+        tally.Collision("IK solutions in collision at the tie", *pair);
         continue;
       }
       const RigidTransform X_app = X_tcp * TransZ(-p_.tie.approach_m);
@@ -756,9 +764,12 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
       }
       CellQ qa = q;
       qa.segment<6>(o + 3) = *arm_app;
-      if (!StateValid(qa, scene, X_placed_)) {
-        tally.Collision("approach configurations in collision",
-                        FirstPair(col::CheckState(world_, ctx_, Eigen::VectorXd(qa), Query(scene, X_placed_))));
+      if (!cell_.IsValidState(qa)) {
+        tally.Count("approach configurations breaking a cell limit");
+        continue;
+      }
+      if (auto pair = CollidingPair(qa, scene, X_placed_)) {
+        tally.Collision("approach configurations in collision", *pair);
         continue;
       }
       InterpolationResult lin = InterpolateLinearTcp(cell_, Waypoint{qa, X_placed_},

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "core/geometry/random_generator.h"
+#include "tests/core/planning/planning_test_util.h"
 
 namespace rebarcell::planning {
 namespace {
@@ -261,6 +262,35 @@ TEST(TimeParameterization, RejectsBadInput) {
   limits[5].max_acceleration = 0.0;
   EXPECT_THROW(TimeParameterizeSegments(limits, {seg}, {std::nullopt}, {}),
                std::invalid_argument);
+}
+
+// A tie is three kTie segments in a bar plan (the free move towards it, the linear move in, the
+// move back out), all with the tie id; the tool dwells and the tie is counted once, on the first
+// one in contact.
+TEST(TimeParameterization, OneDwellPerTieAcrossItsSegments) {
+  const kinematics::CellModel& cell = *testing::DefaultCell();
+  BarPlan plan;
+  plan.status = PlanStatus::kSuccess;
+  for (bool contact : {false, true, true}) {
+    Segment seg;
+    seg.kind = SegmentKind::kTie;
+    seg.tie = model::TieId(7);
+    seg.robot = 1;
+    seg.tie_contact = contact;
+    seg.waypoints.assign(3, Waypoint{cell.home(), {}});
+    plan.segments.push_back(seg);
+  }
+  TimingParams params;
+  params.tie_dwell_s = 1.5;
+  const TimedBarPlan t = TimeParameterize(cell, plan, params);
+  ASSERT_EQ(t.segments.size(), 3u);
+  EXPECT_FALSE(t.segments[0].dwell_waypoint.has_value());
+  EXPECT_TRUE(t.segments[1].dwell_waypoint.has_value());
+  EXPECT_FALSE(t.segments[2].dwell_waypoint.has_value());
+  EXPECT_EQ(t.ties, 1);
+  ASSERT_EQ(t.tie_events.size(), 1u);
+  EXPECT_EQ(t.tie_events[0].tie, model::TieId(7));
+  EXPECT_NEAR(t.cycle_time_s, 1.5, 1e-12);  // no motion: only the one dwell
 }
 
 }  // namespace
