@@ -1,67 +1,23 @@
 // The `rebarcell cage` commands, run as a user runs them: the real binary in build/bin.
 #include <gtest/gtest.h>
+#include "tests/tools/cli_test_util.h"
 #include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 
 namespace {
 
+using rebarcell::cli::testing::CliRun;
+using rebarcell::cli::testing::CliTest;
+using rebarcell::cli::testing::ReadFile;
+
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class CliCageTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("rebarcell-cli-cage-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
-  // Runs `rebarcell <args>` (args are passed to the shell as written: keep them simple).
-  CliRun Rebarcell(const std::string& args) const {
-    const fs::path bin = fs::path(REBARCELL_BINARY_DIR) / "bin" / "rebarcell";
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = "cd '" + dir_.string() + "' && '" + bin.string() + "' " + args +
-                            " >'" + out.string() + "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
-  }
-
-  void Write(const std::string& name, const std::string& text) const {
-    std::ofstream(dir_ / name, std::ios::binary) << text;
-  }
-
-  fs::path dir_;
-};
+class CliCageTest : public CliTest {};
 
 // Two bars crossing with a 5 mm clear gap and a U-bar, in millimetres.
 constexpr const char* kSmallCage = R"({

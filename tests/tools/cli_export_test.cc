@@ -1,13 +1,11 @@
 // `rebarcell export`, run as a user runs it: the real binary in build/bin, on plan files built
 // here (hand-made, time-parameterized bar plans of a reference cage's bars).
 #include <gtest/gtest.h>
+#include "tests/tools/cli_test_util.h"
 #include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 
 #include "core/formats/bvbs.h"
@@ -20,28 +18,16 @@
 namespace rebarcell {
 namespace {
 
+using rebarcell::cli::testing::CliRun;
+using rebarcell::cli::testing::CliTest;
+using rebarcell::cli::testing::ReadFile;
+
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class CliExportTest : public ::testing::Test {
+class CliExportTest : public CliTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("rebarcell-cli-export-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
+    CliTest::SetUp();
     cage_ = model::GenerateReferenceCage("rc1");
     cage_text_ = formats::WriteCageJson(cage_);
     Write("cage.json", cage_text_);
@@ -54,35 +40,12 @@ class CliExportTest : public ::testing::Test {
         ReadFile(fs::path(REBARCELL_SOURCE_DIR) / "cells" / "default.json"));
     Write("plan.json", formats::WritePlanJson(plan_));
   }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
 
   static const kinematics::CellModel& Cell() {
     static const kinematics::CellModel cell = formats::testing::LoadDefaultCell();
     return cell;
   }
 
-  CliRun Rebarcell(const std::string& args) const {
-    const fs::path bin = fs::path(REBARCELL_BINARY_DIR) / "bin" / "rebarcell";
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = "cd '" + dir_.string() + "' && '" + bin.string() + "' " + args +
-                            " >'" + out.string() + "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
-  }
-
-  void Write(const std::string& name, const std::string& text) const {
-    std::ofstream(dir_ / name, std::ios::binary) << text;
-  }
-
-  fs::path dir_;
   model::Cage cage_;
   std::string cage_text_;
   formats::PlanDocument plan_;

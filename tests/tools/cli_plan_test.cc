@@ -2,57 +2,26 @@
 // planned into a plan file, the file re-checked by the verifier, a plan for another cage and a
 // damaged file refused.
 #include <gtest/gtest.h>
+#include "tests/tools/cli_test_util.h"
 #include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <string>
 
 namespace {
 
+using rebarcell::cli::testing::CliRun;
+using rebarcell::cli::testing::CliTest;
+using rebarcell::cli::testing::ReadFile;
+
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class CliPlanTest : public ::testing::Test {
+class CliPlanTest : public CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("rebarcell-cli-plan-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  CliRun Rebarcell(const std::string& args) const {
-    const fs::path bin = fs::path(REBARCELL_BINARY_DIR) / "bin" / "rebarcell";
-    const std::string cmd = "cd '" + dir_.string() + "' && '" + bin.string() + "' " + args + " >'" +
-                            (dir_ / "out").string() + "' 2>'" + (dir_ / "err").string() + "'";
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(dir_ / "out");
-    r.err = ReadFile(dir_ / "err");
-    return r;
-  }
   // rc6 cut down to the bars with these marks (no ties among them), written as cage JSON.
   void WritePartOfRc6(const std::set<std::string>& marks, const std::string& name) const {
     ASSERT_EQ(Rebarcell("cage generate rc6 -o rc6.json").exit_code, 0);
@@ -83,7 +52,6 @@ class CliPlanTest : public ::testing::Test {
     c["name"] = name;
     std::ofstream(dir_ / (name + ".json"), std::ios::binary) << c.dump();
   }
-  fs::path dir_;
 };
 
 TEST_F(CliPlanTest, PlansWritesAPlanFileThatTheVerifierAccepts) {

@@ -1,60 +1,23 @@
 // `rebarcell sequence`, run as a user runs it: the real binary in build/bin.
 #include <gtest/gtest.h>
+#include "tests/tools/cli_test_util.h"
 #include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 
 #include "core/formats/cage_json.h"
 
 namespace {
 
+using rebarcell::cli::testing::CliRun;
+using rebarcell::cli::testing::CliTest;
+using rebarcell::cli::testing::ReadFile;
+
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class CliSequenceTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("rebarcell-cli-sequence-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  CliRun Rebarcell(const std::string& args) const {
-    const fs::path bin = fs::path(REBARCELL_BINARY_DIR) / "bin" / "rebarcell";
-    const fs::path out = dir_ / "stdout.txt";
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = "cd '" + dir_.string() + "' && '" + bin.string() + "' " + args +
-                            " >'" + out.string() + "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
-  }
-  fs::path dir_;
-};
+class CliSequenceTest : public CliTest {};
 
 TEST_F(CliSequenceTest, WritesACageWithAGeneratedSequenceAndReportsIt) {
   const CliRun r = Rebarcell("sequence rc4 -o seq.json");
