@@ -1,44 +1,104 @@
 #!/usr/bin/env bash
-# ./run demo [rcN]: the rc6 summary, then the service with its dashboard on 127.0.0.1:8080
-# (embedded SQLite under ./var/), the reference cages rc1 and rcN uploaded, until Ctrl-C.
-# Planning, approval and the cell simulator join the demo as their issues land ([P2], [CELL]).
+# ./run demo [rcN]: the whole path on one machine (docs/cell-simulator.md, "The demo").
+#   rebarcell-server on 127.0.0.1:8080 (embedded SQLite under ./var/), demo tokens (printed),
+#   the reference cage (rc1 by default; `./run demo rc6` for the big one) uploaded, planned by the
+#   real planner, approved when the plan verifies, and rebarcell-cell building it; the dashboard
+#   shows it bar by bar. Ctrl-C stops everything.
+# When the plan does not verify completely, the demo says so (which bars failed and why, from the
+# plan's report), does not approve it and does not start the cell; the cage and the plan are in
+# the dashboard all the same.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${REBARCELL_BUILD_DIR:-build}
-CAGE=${1:-rc6}
+CAGE=${1:-rc1}
 PORT=${REBARCELL_DEMO_PORT:-8080}
+SCALE=${REBARCELL_DEMO_TIME_SCALE:-20}
 BIN=$BUILD/bin
+OUT=$BUILD/demo
 
-mkdir -p var "$BUILD/demo"
-"$BIN/rebarcell" cage generate "$CAGE" -o "$BUILD/demo/$CAGE.json"
-"$BIN/rebarcell" cage info "$BUILD/demo/$CAGE.json"
+say() { printf 'demo: %s\n' "$*"; }
+die() { printf 'demo: %s\n' "$*" >&2; exit 1; }
 
-if [[ ! -x $BIN/rebarcell-server ]]; then
-  echo "demo: no rebarcell-server in $BIN; the summary above is the whole demo" >&2
-  exit 0
-fi
+case $CAGE in rc[1-6]) ;; *) die "usage: ./run demo [rc1..rc6] (got '$CAGE')" ;; esac
+for b in rebarcell rebarcell-server rebarcell-cell; do [[ -x $BIN/$b ]] || die "$BIN/$b is not built (./run build)"; done
+command -v jq > /dev/null || die "jq is missing (./run setup installs it)"
+command -v curl > /dev/null || die "curl is missing (./run setup installs it)"
+
+mkdir -p var "$OUT"
+"$BIN/rebarcell" cage generate "$CAGE" -o "$OUT/$CAGE.json"
+"$BIN/rebarcell" cage info "$OUT/$CAGE.json"
+
 DB=var/demo.db
-rm -f "$DB" "$DB-wal" "$DB-shm"
-ENGINEER=$("$BIN/rebarcell-server" token create --db "$DB" --role engineer | tail -n 1)
-VIEWER=$("$BIN/rebarcell-server" token create --db "$DB" --role viewer | tail -n 1)
-"$BIN/rebarcell-server" --db "$DB" --port "$PORT" --web web --workers 1 --port-file "$BUILD/demo/port" \
-  > "$BUILD/demo/server.log" 2>&1 &
-SERVER=$!
-trap 'kill -TERM $SERVER 2>/dev/null; wait $SERVER 2>/dev/null; echo; echo "demo: stopped"' EXIT INT TERM
-for _ in $(seq 100); do [[ -f $BUILD/demo/port ]] && break; sleep 0.1; done
-[[ -f $BUILD/demo/port ]] || { cat "$BUILD/demo/server.log" >&2; exit 1; }
-BASE="http://127.0.0.1:$(cat "$BUILD/demo/port")"
-for c in rc1 "$CAGE"; do
-  [[ -f $BUILD/demo/$c.json ]] || "$BIN/rebarcell" cage generate "$c" -o "$BUILD/demo/$c.json"
-  curl -fsS -X POST -H "Authorization: Bearer $ENGINEER" -H "Content-Type: application/json" \
-    --data-binary "@$BUILD/demo/$c.json" "$BASE/api/v1/cages?name=$c" > /dev/null
-  echo "demo: uploaded $c"
-done
-cat <<TXT
+rm -f "$DB" "$DB-wal" "$DB-shm" "$OUT/port"
+rm -rf var/demo-cell
+ENGINEER=$("$BIN/rebarcell-server" token create --db "$DB" --role engineer --label demo | tail -n 1)
+VIEWER=$("$BIN/rebarcell-server" token create --db "$DB" --role viewer --label demo | tail -n 1)
+CELL=$("$BIN/rebarcell-server" token create --db "$DB" --role cell --cell cell-1 --label demo | tail -n 1)
 
-rebarcell is running: open $BASE/ in a browser.
+SERVER=""
+CELLPID=""
+stop() {
+  trap - EXIT INT TERM
+  [[ -n $CELLPID ]] && kill -TERM "$CELLPID" 2> /dev/null && wait "$CELLPID" 2> /dev/null || true
+  [[ -n $SERVER ]] && kill -TERM "$SERVER" 2> /dev/null && wait "$SERVER" 2> /dev/null || true
+  echo
+  say "stopped (database kept in $DB; logs in $OUT/)"
+}
+trap stop EXIT INT TERM
+
+"$BIN/rebarcell-server" --db "$DB" --port "$PORT" --web web --workers 1 --port-file "$OUT/port" \
+  > "$OUT/server.log" 2>&1 &
+SERVER=$!
+for _ in $(seq 100); do [[ -f $OUT/port ]] && break; sleep 0.1; done
+[[ -f $OUT/port ]] || { cat "$OUT/server.log" >&2; die "the server did not start (log above)"; }
+BASE="http://127.0.0.1:$(cat "$OUT/port")"
+api() { curl -fsS -H "Authorization: Bearer $ENGINEER" "$@"; }
+
+CAGE_ID=$(api -X POST -H "Content-Type: application/json" --data-binary "@$OUT/$CAGE.json" \
+  "$BASE/api/v1/cages?name=$CAGE" | jq -r .id)
+say "uploaded $CAGE as cage $CAGE_ID"
+JOB=$(api -X POST -H "Content-Type: application/json" --data '{"seed":1}' "$BASE/api/v1/cages/$CAGE_ID/plans" | jq -r .id)
+say "planning $CAGE (job $JOB, the real planner and verifier; progress below)"
+last=""
+while :; do
+  J=$(api "$BASE/api/v1/jobs/$JOB")
+  state=$(jq -r .state <<< "$J")
+  progress=$(jq -r '"\(.progress.done // 0)/\(.progress.total // 0) \(.progress.note // "")"' <<< "$J")
+  if [[ $progress != "$last" ]]; then say "  $state: $progress"; last=$progress; fi
+  case $state in succeeded | failed | cancelled) break ;; esac
+  sleep 1
+done
+[[ $state == succeeded ]] || die "the planning job $state: $(jq -r '.error // ""' <<< "$J")"
+PLAN=$(jq -r .plan_id <<< "$J")
+PLANJ=$(api "$BASE/api/v1/plans/$PLAN")
+ETAG=$(api -o /dev/null -D - "$BASE/api/v1/plans/$PLAN" | sed -n 's/^[Ee][Tt][Aa][Gg]: //p' | tr -d '\r')
+verified=$(jq -r '.report.verified // false' <<< "$PLANJ")
+planned=$(jq -r '.report.bars_planned // 0' <<< "$PLANJ")
+failed=$(jq -r '.report.bars_failed // 0' <<< "$PLANJ")
+
+cat << TXT
+
+rebarcell is running: open $BASE/ in a browser and sign in with a token.
   engineer token: $ENGINEER
   viewer token:   $VIEWER
-(paste one at "Sign in"). Server log: $BUILD/demo/server.log. Ctrl-C stops everything.
+  cell token:     $CELL   (cell-1, used by rebarcell-cell)
+Logs: $OUT/server.log, $OUT/cell.log. Ctrl-C stops everything.
+
 TXT
-wait $SERVER
+if [[ $verified == true ]]; then
+  api -X POST -H "If-Match: $ETAG" "$BASE/api/v1/plans/$PLAN/approve" > /dev/null
+  say "plan $PLAN verified ($planned bars) and approved; rebarcell-cell builds it at ${SCALE}x"
+  "$BIN/rebarcell-cell" --server "$BASE" --token "$CELL" --cell cell-1 --state-dir var/demo-cell \
+    --time-scale "$SCALE" > "$OUT/cell.log" 2>&1 &
+  CELLPID=$!
+  say "watch the cage being built in the dashboard (cage $CAGE_ID), or: tail -f $OUT/cell.log"
+else
+  say "plan $PLAN does NOT verify completely: $planned bars planned and verified, $failed failed."
+  say "It is not approved and the cell is not started (only a verified plan may drive the cell)."
+  say "Failed bars, from the plan's report:"
+  jq -r '.report.failed[]? | "  bar \(.bar) \(.mark // ""): \(.reason)"' <<< "$PLANJ" | head -n 40
+  n=$(jq -r '.report.failed | length' <<< "$PLANJ")
+  ((n > 40)) && say "  ... and $((n - 40)) more (GET $BASE/api/v1/plans/$PLAN)"
+  say "The cage and this plan (with every failure) are in the dashboard (cage $CAGE_ID, plan $PLAN)."
+fi
+wait "$SERVER"

@@ -1,0 +1,141 @@
+// End to end: the real rebarcell-server (child process on 127.0.0.1, temporary database) plans a
+// small cage with the real planner, the plan is verified and approved, and rebarcell-cell builds
+// it. The twin must end with every bar tied and the server must have applied every cell event
+// exactly once (cell_seq 1..N, no gap, no duplicate), also when the cell's connection drops and
+// the cell crashes in the middle, and when the server is killed with kill -9 during the build.
+//
+// The cage: tests/cell/data/mini.json, 3 bars of rc4 with 2 ties (tests/cell/data/README.md),
+// because no reference cage plans completely yet (rc1: 19 of 30 bars); switch to rc1 once it
+// does.
+#include <algorithm>
+#include <numeric>
+
+#include "core/formats/program_json.h"
+#include "tests/cell/cell_test_util.h"
+#include "tools/rebarcell-cell/cell_runner.h"
+#include "tools/rebarcell-cell/timeline.h"
+
+namespace rebarcell::cell {
+namespace {
+
+using namespace testing;
+
+const std::string kCage = kSource + "/tests/cell/data/mini.json";
+
+class CellEndToEnd : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(std::filesystem::exists(kBin + "rebarcell-cell")) << "build rebarcell-cell first";
+    db_ = dir_.File("rebarcell.db");
+    engineer_ = CreateToken(dir_, db_, "engineer");
+    viewer_ = CreateToken(dir_, db_, "viewer");
+    cell_token_ = CreateToken(dir_, db_, "cell", "cell-1");
+    server_.emplace(dir_, db_, FreePort());
+    plan_ = PlanAndApprove(server_->port(), engineer_, kCage, db_);
+    ASSERT_GT(plan_.plan_id, 0);
+    // The approved program, as the engineer sees it: its timeline gives the fault times.
+    auto p = Http(server_->port(), "GET", "/api/v1/plans/" + std::to_string(plan_.plan_id) + "/program?format=json", engineer_);
+    ASSERT_EQ(p.status, 200) << "no JSON program for the approved plan: " << p.body;
+    auto read = formats::ReadProgramJson(p.body);
+    ASSERT_TRUE(read.document) << "the server's program does not read";
+    program_ = *read.document;
+    duration_s_ = BuildTimeline(program_, {}).back().t_s;
+    ASSERT_GT(duration_s_, 1.0);
+  }
+
+  std::vector<std::string> CellArgs(double time_scale, std::vector<std::string> extra = {}) const {
+    std::vector<std::string> a = {kBin + "rebarcell-cell", "--server",     server_->url(),           "--token",
+                                  cell_token_,             "--cell",       "cell-1",                 "--state-dir",
+                                  dir_.File("cell-state"), "--time-scale", std::to_string(time_scale), "--once",
+                                  "--backoff-max-s",       "1"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+
+  // The twin after the build: every bar of the plan tied, the execution succeeded, and the
+  // server applied cell_seq 1..N exactly once.
+  void ExpectBuiltOnce() {
+    auto t = Http(server_->port(), "GET", "/api/v1/cages/" + std::to_string(plan_.cage_id) + "/twin", viewer_);
+    ASSERT_EQ(t.status, 200) << t.body;
+    const json twin = json::parse(t.body);
+    ASSERT_EQ(twin["bars"].size(), program_.bars.size()) << twin.dump();
+    for (const auto& b : twin["bars"]) {
+      EXPECT_EQ(b["state"], "tied") << b.dump();
+      EXPECT_EQ(b["ties_done"], b["ties_total"]) << b.dump();
+    }
+    ASSERT_TRUE(twin["execution"].is_object()) << twin.dump();
+    EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
+    const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
+    const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
+    EXPECT_GT(last, static_cast<std::int64_t>(2 * program_.bars.size()));
+    const auto seqs = StreamCellSeqs(server_->port(), viewer_, execution);
+    std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
+    std::iota(expected.begin(), expected.end(), 1);
+    std::vector<std::int64_t> sorted = seqs;
+    std::sort(sorted.begin(), sorted.end());
+    EXPECT_EQ(sorted, expected) << "the server's events for execution " << execution
+                                << " are not cell_seq 1.." << last << " exactly once each";
+  }
+
+  std::string CellLog() const { return ReadText(dir_.File("cell.log")); }
+
+  TempDir dir_;
+  std::string db_, engineer_, viewer_, cell_token_;
+  std::optional<ServerProcess> server_;
+  ApprovedPlan plan_;
+  formats::ProgramDocument program_;
+  double duration_s_ = 0.0;
+};
+
+TEST_F(CellEndToEnd, BuildsEveryBarAndTheServerAppliesEachEventOnce) {
+  Process cell(CellArgs(100.0), dir_.File("cell.log"));
+  const auto rc = cell.Wait(std::chrono::seconds(50));
+  ASSERT_EQ(rc, std::optional<int>(kExitCompleted)) << CellLog();
+  ExpectBuiltOnce();
+}
+
+TEST_F(CellEndToEnd, DisconnectAndCrashInTheMiddleGiveTheSameEndStateAndNoDuplicate) {
+  const double disconnect_at = 0.3 * duration_s_;
+  const double crash_at = 0.6 * duration_s_;
+  {
+    Process cell(CellArgs(50.0, {"--disconnect-at-s", std::to_string(disconnect_at), "--disconnect-for-s", "1",
+                                 "--crash-at-s", std::to_string(crash_at)}),
+                 dir_.File("cell.log"));
+    const auto rc = cell.Wait(std::chrono::seconds(50));
+    ASSERT_EQ(rc, std::optional<int>(kExitCrashed)) << CellLog();
+  }
+  // The batch in flight when the connection dropped was applied and then resent: the server
+  // recognised it.
+  EXPECT_NE(CellLog().find("connection dropped"), std::string::npos) << CellLog();
+  EXPECT_NE(CellLog().find("already applied"), std::string::npos) << CellLog();
+  // Restarted with the same state directory (and the same options): it resumes where it was.
+  Process again(CellArgs(50.0, {"--disconnect-at-s", std::to_string(disconnect_at), "--crash-at-s", std::to_string(crash_at)}),
+                dir_.File("cell.log"));
+  const auto rc = again.Wait(std::chrono::seconds(50));
+  ASSERT_EQ(rc, std::optional<int>(kExitCompleted)) << CellLog();
+  EXPECT_NE(CellLog().find("resuming execution"), std::string::npos) << CellLog();
+  ExpectBuiltOnce();
+}
+
+TEST_F(CellEndToEnd, ServerKilledDuringTheBuildAndRestartedTheCellResendsAndTheTwinIsConsistent) {
+  Process cell(CellArgs(20.0), dir_.File("cell.log"));
+  // Wait until the build is under way (some bar picked), then kill -9 the server.
+  bool started = false;
+  for (int i = 0; i < 1000 && !started; ++i) {
+    auto t = Http(server_->port(), "GET", "/api/v1/cages/" + std::to_string(plan_.cage_id) + "/twin", viewer_);
+    const json twin = json::parse(t.body, nullptr, false);
+    if (twin.is_object() && twin.contains("bars"))
+      for (const auto& b : twin["bars"]) started = started || b["state"] != "approved";
+    if (!started) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(started) << CellLog();
+  server_->KillNine();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  server_->Start();
+  const auto rc = cell.Wait(std::chrono::seconds(50));
+  ASSERT_EQ(rc, std::optional<int>(kExitCompleted)) << CellLog();
+  ExpectBuiltOnce();
+}
+
+}  // namespace
+}  // namespace rebarcell::cell
