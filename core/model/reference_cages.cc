@@ -519,8 +519,19 @@ Cage GenerateRc1(const Rc1Params& p) {
   const double delta = 0.5 * (dS + 0.001);
   const int n_st = CountFor(L - 2 * p.stirrup_end_distance_m, p.stirrup_spacing_max_m);
   const std::vector<double> xs = Spread(p.stirrup_end_distance_m, L - p.stirrup_end_distance_m, n_st);
+  // Installation (rebar-domain.md §6.3 "or the stirrups slid on"): the longitudinal bars first
+  // (stages 0-4), then the closed stirrups slid on over them along x, from the middle of the
+  // beam outwards, alternating ends, so that each stirrup slides on from the nearer end past no
+  // other stirrup. The other way round, a longitudinal bar threaded through closed stirrups, a
+  // gripper holding it would have to pass every stirrup (that needs regrasping, which the
+  // planner does not do).
+  auto slide_on_rank = [n_st](int k) {
+    const int mid = (n_st - 1) / 2;
+    const int off = k - mid;
+    return off <= 0 ? -2 * off : 2 * off - 1;
+  };
   for (int k = 0; k < n_st; ++k) {
-    BarInfo bi{Role::kLink, 0, k, n_st, 0, {}};
+    BarInfo bi{Role::kLink, 0, k, n_st, 10 + slide_on_rank(k), {}};
     const double vm = 0.5 * (v0 + v1);
     bi.grips = {GripSpec{-1, {xs[k], u0, vm}, kY, false}, GripSpec{-1, {xs[k], u1, vm}, -kY, false}};
     B.Add("D", ShapeKind::kClosedLink, dS,
@@ -542,15 +553,15 @@ Cage GenerateRc1(const Rc1Params& p) {
     const std::vector<double> ys = Spread(u0 + t, u1 - t, p.bottom_count);
     for (int i = 0; i < p.bottom_count; ++i) {
       const bool corner = i == 0 || i == p.bottom_count - 1;
-      longitudinal("A", d, ys[i], corner ? v0 + t : z_mid, corner, corner ? 1 : 2, i);
+      longitudinal("A", d, ys[i], corner ? v0 + t : z_mid, corner, corner ? 0 : 1, i);
     }
   }
   // Skin bars at mid-height against the side legs.
   {
     const double d = p.skin_diameter_m;
     const double off = dS / 2 + g + d / 2;
-    longitudinal("C", d, u0 + off, H / 2, false, 3, 0);
-    longitudinal("C", d, u1 - off, H / 2, false, 3, 1);
+    longitudinal("C", d, u0 + off, H / 2, false, 2, 0);
+    longitudinal("C", d, u1 - off, H / 2, false, 2, 1);
   }
   // Top.
   {
@@ -560,7 +571,7 @@ Cage GenerateRc1(const Rc1Params& p) {
     const std::vector<double> ys = Spread(u0 + t, u1 - t, p.top_count);
     for (int i = 0; i < p.top_count; ++i) {
       const bool corner = i == 0 || i == p.top_count - 1;
-      longitudinal("B", d, ys[i], corner ? v1 - t : z_mid, corner, corner ? 4 : 5, i);
+      longitudinal("B", d, ys[i], corner ? v1 - t : z_mid, corner, corner ? 3 : 4, i);
     }
   }
   // Ties: every corner bar at every stirrup; the other bars at alternate stirrups.
@@ -1080,7 +1091,50 @@ Cage GenerateRc6(const Rc6Params& p) {
 }
 
 // ---------------------------------------------------------------------------------------------
+Cage GenerateMiniMat(const MiniMatParams& p) {
+  Require(p.length_m > 0.3, "MiniMatParams.length_m", p.length_m);
+  Require(p.width_m > 0.3, "MiniMatParams.width_m", p.width_m);
+  Require(p.cover_m >= 0, "MiniMatParams.cover_m", p.cover_m);
+  Require(p.x_bars >= 2, "MiniMatParams.x_bars", p.x_bars);
+  Require(p.y_bars >= 2, "MiniMatParams.y_bars", p.y_bars);
+  Require(p.x_diameter_m > 0, "MiniMatParams.x_diameter_m", p.x_diameter_m);
+  Require(p.y_diameter_m > 0, "MiniMatParams.y_diameter_m", p.y_diameter_m);
+  Require(p.crossing_gap_m >= 0, "MiniMatParams.crossing_gap_m", p.crossing_gap_m);
+  Builder B("mini", p.crossing_gap_m);
+  const double g = p.crossing_gap_m, c = p.cover_m, L = p.length_m, W = p.width_m;
+  const double dX = p.x_diameter_m, dY = p.y_diameter_m;
+  // The short bars (along y) lie on the table, the long ones (along x) on top of them: the long
+  // bars are tied in with the tying robot working between the two placing robots.
+  const double zY = c + dY / 2, zX = zY + dY / 2 + g + dX / 2;
+  const double x_in = c + 0.05, y_in = c + 0.05;
+  const std::vector<double> xs = Spread(x_in, L - x_in, p.y_bars);
+  const std::vector<double> ys = Spread(y_in, W - y_in, p.x_bars);
+  for (int j = 0; j < p.y_bars; ++j)
+    B.AddStraight("B", dY, {xs[static_cast<std::size_t>(j)], c, zY}, {xs[static_cast<std::size_t>(j)], W - c, zY},
+                  BarInfo{Role::kMatY, 0, j, p.y_bars, 0, {}});
+  for (int i = 0; i < p.x_bars; ++i)
+    B.AddStraight("A", dX, {c, ys[static_cast<std::size_t>(i)], zX}, {L - c, ys[static_cast<std::size_t>(i)], zX},
+                  BarInfo{Role::kMatX, 0, i, p.x_bars, 1, {}});
+  const TieSelector select = [](const Cage&, const std::vector<BarInfo>& info,
+                                const std::vector<Crossing>& cr) {
+    std::vector<bool> t(cr.size(), false);
+    for (std::size_t k = 0; k < cr.size(); ++k) {
+      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
+                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
+    }
+    return t;
+  };
+  return Finalize(B, select, {L / 2, W / 2, zX});
+}
+
+// ---------------------------------------------------------------------------------------------
 std::vector<std::string> ReferenceCageNames() { return {"rc1", "rc2", "rc3", "rc4", "rc5", "rc6"}; }
+
+std::vector<std::string> GeneratedCageNames() {
+  std::vector<std::string> names = ReferenceCageNames();
+  names.push_back("mini");
+  return names;
+}
 
 Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
   if (name == "rc3") {
@@ -1102,8 +1156,9 @@ Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
   if (name == "rc4") return GenerateRc4({});
   if (name == "rc5") return GenerateRc5({});
   if (name == "rc6") return GenerateRc6({});
+  if (name == "mini") return GenerateMiniMat({});
   throw std::invalid_argument("unknown reference cage \"" + std::string(name) +
-                              "\" (known: rc1, rc2, rc3, rc4, rc5, rc6)");
+                              "\" (known: rc1, rc2, rc3, rc4, rc5, rc6, mini)");
 }
 
 }  // namespace rebarcell::model

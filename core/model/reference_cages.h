@@ -21,8 +21,11 @@
 
 namespace rebarcell::model {
 
-// Names accepted by GenerateReferenceCage: "rc1" ... "rc6".
+// The six reference cages of rebar-domain.md §6: "rc1" ... "rc6". GenerateReferenceCage also
+// accepts "mini" (GenerateMiniMat below).
 std::vector<std::string> ReferenceCageNames();
+// Every name GenerateReferenceCage accepts: the six, then "mini".
+std::vector<std::string> GeneratedCageNames();
 
 // Generates reference cage `name` ("rc1" ... "rc6") with its default parameters. `variant` is
 // "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops).
@@ -108,5 +111,16 @@ struct Rc6Params {
   double crossing_gap_m = kDefaultCrossingGapM;
 };
 Cage GenerateRc6(const Rc6Params& p = {});
+
+// mini: not one of the six reference cages of rebar-domain.md, a small single mat for demos and
+// end-to-end tests of the service (it plans completely in seconds): 4 short bars (φ8, along y)
+// on the table, 3 long bars (φ10, along x) on top, perimeter plus alternate interior ties.
+struct MiniMatParams {
+  double length_m = 1.3, width_m = 0.8, cover_m = 0.025;
+  int x_bars = 3, y_bars = 4;
+  double x_diameter_m = 0.010, y_diameter_m = 0.008;
+  double crossing_gap_m = kDefaultCrossingGapM;
+};
+Cage GenerateMiniMat(const MiniMatParams& p = {});
 
 }  // namespace rebarcell::model

@@ -242,7 +242,7 @@ int RunExport(const Args& args) {
     model::Cage cage;
     std::string cage_hash;
     bool is_reference = false;
-    for (const std::string& n : model::ReferenceCageNames()) is_reference = is_reference || n == cage_arg;
+    for (const std::string& n : model::GeneratedCageNames()) is_reference = is_reference || n == cage_arg;
     if (is_reference && !fs::exists(cage_arg)) {
       cage = model::GenerateReferenceCage(cage_arg);
       cage_hash = formats::FileContentHash(formats::WriteCageJson(cage));

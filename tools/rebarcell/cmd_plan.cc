@@ -34,7 +34,7 @@ using nlohmann::json;
 
 constexpr const char* kPlanBarUsage =
     "usage: rebarcell plan-bar CAGE --bar ID [--seed N] [--cell FILE] [-o FILE] [--json]\n"
-    "  CAGE   a reference cage name rc1..rc6 (generated), or a cage JSON / IFC file\n"
+    "  CAGE   a reference cage name rc1..rc6 or mini (generated), or a cage JSON / IFC file\n"
     "  --bar  the bar's id, its mark, or 'last' (the last of the installation order)\n"
     "  --seed the plan seed (default 1); the bar's generator is Fork(bar id) of it\n"
     "  --cell the cell description (default cells/default.json)\n"
@@ -115,7 +115,7 @@ std::optional<model::RebarId> FindBar(const model::Cage& cage, const std::string
 // The cage a planning command names: a reference cage (generated) or a file. Prints the
 // problems and returns nullopt when it cannot be loaded.
 std::optional<model::Cage> LoadCageArg(const char* command, const std::string& arg) {
-  for (const std::string& n : model::ReferenceCageNames()) {
+  for (const std::string& n : model::GeneratedCageNames()) {
     if (n == arg) return model::GenerateReferenceCage(arg);
   }
   LoadedCage loaded = LoadCageFile(arg);
@@ -124,7 +124,7 @@ std::optional<model::Cage> LoadCageArg(const char* command, const std::string& a
                  p.where.empty() ? "" : p.where.c_str(), p.where.empty() ? "" : ": ", p.message.c_str());
   }
   if (!loaded.cage) {
-    std::fprintf(stderr, "rebarcell %s: '%s' is neither a reference cage (rc1..rc6) nor a readable cage file\n",
+    std::fprintf(stderr, "rebarcell %s: '%s' is neither a reference cage (rc1..rc6, mini) nor a readable cage file\n",
                  command, arg.c_str());
     return std::nullopt;
   }
@@ -289,7 +289,7 @@ int RunPlanBar(const Args& args) {
 constexpr const char* kPlanUsage =
     "usage: rebarcell plan CAGE [--cell FILE] [--threads N] [--seed S] [--attempts N]\n"
     "                      [-o plan.json] [--report report.json] [--json]\n"
-    "  CAGE       a reference cage name rc1..rc6, or a cage JSON / IFC file; without an\n"
+    "  CAGE       a reference cage name rc1..rc6 or mini, or a cage JSON / IFC file; without an\n"
     "             installation order, grips and ties one is generated (rebarcell sequence)\n"
     "  --threads  worker threads (default: every hardware thread); the plan does not depend on it\n"
     "  --seed     the plan seed (default 1); bar b, attempt a uses AttemptSeed(S, a) forked by b\n"
@@ -312,7 +312,7 @@ std::string SourceHash(const std::string& arg, const model::Cage* generated) {
 }
 
 bool IsReferenceName(const std::string& arg) {
-  for (const std::string& n : model::ReferenceCageNames()) {
+  for (const std::string& n : model::GeneratedCageNames()) {
     if (n == arg) return true;
   }
   return false;

@@ -20,8 +20,9 @@ struct Named {
   std::string name;
   std::string variant;
 };
+// The six reference cages (rc3 in both variants) and the generated demo mat `mini`.
 const std::vector<Named> kAll = {{"rc1", ""}, {"rc2", ""}, {"rc3", ""}, {"rc3", "helix"},
-                                 {"rc4", ""}, {"rc5", ""}, {"rc6", ""}};
+                                 {"rc4", ""}, {"rc5", ""}, {"rc6", ""}, {"mini", ""}};
 
 std::string Label(const Named& n) { return n.variant.empty() ? n.name : n.name + "-" + n.variant; }
 
@@ -39,6 +40,10 @@ struct Box {
 
 TEST(ReferenceCagesTest, NamesAndErrors) {
   EXPECT_EQ(ReferenceCageNames(), (std::vector<std::string>{"rc1", "rc2", "rc3", "rc4", "rc5", "rc6"}));
+  EXPECT_EQ(GeneratedCageNames(), (std::vector<std::string>{"rc1", "rc2", "rc3", "rc4", "rc5", "rc6", "mini"}));
+  MiniMatParams bad_mini;
+  bad_mini.x_bars = 1;
+  EXPECT_THROW(GenerateMiniMat(bad_mini), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc7"), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc3", "spiral"), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc6", "helix"), std::invalid_argument);
@@ -89,7 +94,7 @@ TEST(ReferenceCagesTest, Rc6HasTheSeedScale) {
 TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
   const std::map<std::string, std::size_t> expect = {{"rc1", 30}, {"rc2", 58}, {"rc3", 44},
                                                      {"rc3-helix", 14}, {"rc4", 98}, {"rc5", 92},
-                                                     {"rc6", 224}};
+                                                     {"rc6", 224}, {"mini", 7}};
   for (const auto& n : kAll) EXPECT_EQ(Get(n).bars.size(), expect.at(Label(n))) << Label(n);
   EXPECT_EQ(Get({"rc4", ""}).supports.size(), 9u);
   int helices = 0;
@@ -100,11 +105,12 @@ TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
   EXPECT_EQ(hoops, 31);
 }
 
-// Tie counts of rebar-domain.md §6 (rc3 hoop variant: not in the notes, see docs/decisions.md).
+// Tie counts of rebar-domain.md §6 (rc3 hoop variant: not in the notes, see docs/decisions.md;
+// mini: its 12 crossings, all on the perimeter but one interior one of odd parity).
 TEST(ReferenceCagesTest, TieCountsMatchTheNotes) {
   const std::map<std::string, std::size_t> expect = {{"rc1", 139}, {"rc2", 252}, {"rc3", 185},
                                                      {"rc3-helix", 180}, {"rc4", 327}, {"rc5", 284},
-                                                     {"rc6", 1260}};
+                                                     {"rc6", 1260}, {"mini", 11}};
   for (const auto& n : kAll) {
     ASSERT_TRUE(Get(n).supplementary.has_value()) << Label(n);
     EXPECT_EQ(Get(n).supplementary->ties.size(), expect.at(Label(n))) << Label(n);

@@ -1,0 +1,37 @@
+// A whole cage planned and verified end to end: `mini`, the small mat that the service's
+// end-to-end tests and the demo use (the reference cages do not plan completely yet; see
+// docs/decisions.md "rc1 cannot be built in this cell").
+#include <gtest/gtest.h>
+
+#include "core/model/reference_cages.h"
+#include "core/planning/cage_planner.h"
+#include "tests/core/planning/planning_test_util.h"
+
+namespace rebarcell::planning {
+namespace {
+
+TEST(WholeCageTest, MiniMatPlansCompletelyAndVerifies) {
+  const model::Cage cage = model::GenerateReferenceCage("mini");
+  ASSERT_EQ(cage.bars.size(), 7u);
+  ASSERT_TRUE(cage.supplementary.has_value());
+  ASSERT_EQ(cage.supplementary->ties.size(), 11u);
+  const PlanningScene scene = MakePlanningScene(testing::DefaultCell(), cage);
+  CagePlanParams params;
+  params.threads = 2;
+  const CagePlan plan = PlanCage(scene, params);
+  const CagePlanReport& report = plan.report;
+  EXPECT_EQ(report.bars_total, 7);
+  EXPECT_EQ(report.bars_planned, 7) << DescribeCagePlan(plan);
+  EXPECT_EQ(report.bars_failed, 0);
+  EXPECT_TRUE(report.verified);
+  for (const BarResult& b : plan.bars) {
+    EXPECT_TRUE(b.planned()) << b.label << ": " << b.FailureReason();
+    EXPECT_TRUE(b.verdict.ok) << b.label;
+  }
+  // Every tie of the cage is made, once.
+  EXPECT_EQ(report.ties, 11);
+  EXPECT_GT(report.cycle_time_s, 0.0);
+}
+
+}  // namespace
+}  // namespace rebarcell::planning
