@@ -1,4 +1,5 @@
-# Dashboard tests run by node: unit tests (JS kinematics against the C++ CLI) and end-to-end
+# Dashboard tests run by node: unit tests (JS kinematics against the C++ CLI, playback on a plan
+# the CLI makes; they start the server once for a cage placement) and end-to-end
 # tests in Debian's chromium against the real server. They need `./run setup` (npm ci in web/).
 find_program(NODE node)
 if(NOT NODE)
@@ -15,8 +16,10 @@ set_tests_properties(web.unit PROPERTIES TIMEOUT 300
 if(EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core)
   add_test(NAME web.e2e COMMAND ${NODE} --test --test-concurrency=1 ${PROJECT_SOURCE_DIR}/web/tests/e2e/
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
-  # One browser and one server at a time: chromium is heavy on this 2-core machine.
-  set_tests_properties(web.e2e PROPERTIES TIMEOUT 300 RESOURCE_LOCK chromium
+  # One browser and one server at a time: chromium is heavy on this 2-core machine. About 3 min
+  # on an idle machine, most of it planning rc1 for real (plan.test.mjs); the timeout leaves room
+  # for a loaded one.
+  set_tests_properties(web.e2e PROPERTIES TIMEOUT 900 RESOURCE_LOCK chromium
     ENVIRONMENT "REBARCELL_BINARY_DIR=${PROJECT_BINARY_DIR}")
 else()
   message(STATUS "chromium or web/node_modules/playwright-core missing (./run setup): web.e2e is not registered")

@@ -3,7 +3,7 @@
 import * as api from './api.js';
 import { EventStream } from './stream.js';
 import { CellView } from './scene.js';
-import { Playback } from './playback.js';
+import { Playback, buildTimeline } from './playback.js';
 
 const $ = (id) => document.getElementById(id);
 const el = (tag, props = {}, ...children) => {
@@ -15,15 +15,22 @@ const el = (tag, props = {}, ...children) => {
 
 const state = {
   role: null, cages: [], cursor: null, cage: null, geometry: null, twin: null,
-  job: null, plan: null, planEtag: null, selectedBar: null, stream: null,
+  job: null, jobClock: null, jobFailures: null, plan: null, planEtag: null, timeline: null,
+  selectedBar: null, stream: null, tab: 'bars',
 };
 
 const view = new CellView($('view3d'));
+let lastFrameBar = null;
 const playback = new Playback(view, {
-  onFrame: (t, total, barIndex) => {
+  onFrame: (t, total, barIndex, playing) => {
     $('scrub').value = String(Math.round((t / Math.max(total, 1e-9)) * 1000));
     $('play-time').textContent = `${t.toFixed(1)} / ${total.toFixed(1)} s`;
-    if (barIndex !== null) $('play-bar').value = String(barIndex);
+    if (barIndex >= 0 && $('play-bar').value !== String(barIndex)) $('play-bar').value = String(barIndex);
+    if (barIndex !== lastFrameBar) {
+      lastFrameBar = barIndex;
+      for (const tr of $('plan-bars').tBodies[0].rows) tr.classList.toggle('current', Number(tr.dataset.index) === barIndex);
+    }
+    if (!playing) $('play').textContent = 'Play';
   },
 });
 view.onBarClick = (id) => selectBar(id, 'view');
@@ -100,6 +107,7 @@ function clearSession() {
   state.twin = null;
   state.job = null;
   state.plan = null;
+  state.timeline = null;
   $('cage-title').textContent = '';
   $('upload-result').replaceChildren();
   $('bar-table').tBodies[0].replaceChildren();
@@ -150,6 +158,10 @@ async function openCage(id) {
   state.cage = cage;
   state.geometry = geometry;
   state.plan = null;
+  state.timeline = null;
+  state.job = null;
+  renderJob();
+  playback.unload();
   $('cage-title').textContent = `${cage.name} — ${geometry.bars.length} bars`;
   if (geometry.cell) view.setCell(geometry.cell);
   view.setCage(geometry);
@@ -257,16 +269,48 @@ async function loadTwin() {
   applyTwin();
 }
 
+const barMark = (id) => state.geometry?.bars.find((b) => b.id === id)?.mark || `#${id}`;
+
+// The twin's faults: a paused or failed execution (what happened and where: docs/api.md, "Cell
+// events"), else a failed bar. Shown in the banner over the 3D view.
+function currentFault() {
+  const ex = state.twin?.execution;
+  if (ex?.pause) {
+    const p = ex.pause;
+    const where = [p.bar !== null && p.bar !== undefined ? `bar ${barMark(p.bar)}` : null,
+      p.tie !== null && p.tie !== undefined ? `tie ${p.tie}` : null].filter(Boolean).join(', ');
+    return `Execution ${ex.id} paused: ${p.kind.replace('_', ' ')}${where ? ` at ${where}` : ''}: ${p.message}` +
+      (p.at ? ` (${p.at.slice(11, 19)})` : '');
+  }
+  if (ex && ex.state === 'failed') return `Execution ${ex.id} failed${ex.error ? `: ${ex.error}` : ''}`;
+  const failed = (state.twin?.bars || []).filter((b) => b.state === 'failed');
+  if (failed.length) {
+    const b = failed[0];
+    return `Bar ${barMark(b.bar)} failed: ${b.failure_reason || 'no reason given'}` +
+      (failed.length > 1 ? ` (and ${failed.length - 1} more)` : '');
+  }
+  return null;
+}
+
 function applyTwin() {
   const bars = state.twin?.bars || [];
-  for (const b of bars) view.setBarStatus(b.bar, b.state);
-  const done = bars.filter((b) => b.state === 'tied').length;
-  $('build-progress').value = bars.length ? done / bars.length : 0;
-  $('build-text').textContent = bars.length ? `${done} of ${bars.length} bars tied` : '';
+  if (state.tab !== 'plan') for (const b of bars) view.setBarStatus(b.bar, b.state);
+  const tied = bars.filter((b) => b.state === 'tied').length;
+  const tiesDone = bars.reduce((n, b) => n + (b.ties_done || 0), 0);
+  const tiesTotal = bars.reduce((n, b) => n + (b.ties_total || 0), 0);
+  $('build-progress').value = bars.length ? tied / bars.length : 0;
+  const inWork = bars.filter((b) => ['requested', 'picked', 'placed', 'tying'].includes(b.state));
+  $('build-text').textContent = bars.length
+    ? `${tied} of ${bars.length} bars tied, ${tiesDone} of ${tiesTotal} ties` +
+      (inWork.length ? ` — now: ${inWork.map((b) => `${barMark(b.bar)} ${b.state}`).join(', ')}` : '')
+    : 'No plan for this cage yet: nothing to build.';
   const ex = state.twin?.execution;
-  const fault = ex && ['paused', 'faulted', 'failed'].includes(ex.state) ? (ex.fault || ex.failure_reason || ex.reason || ex.state) : null;
+  $('execution-text').textContent = ex ? `execution ${ex.id} (plan ${ex.plan_id}) on cell ${ex.cell_id ?? ''}: ${ex.state}` +
+    (ex.superseded_by_plan_id ? `, superseded by plan ${ex.superseded_by_plan_id}` : '') : '';
+  const fault = currentFault();
   $('fault-banner').hidden = !fault;
-  $('fault-banner').textContent = fault ? `Cell stopped: ${fault}` : '';
+  $('fault-banner').textContent = fault ? `⚠ FAULT — ${fault}` : '';
+  $('replan').hidden = !(ex && ['paused', 'failed'].includes(ex.state) && state.role === 'engineer');
   if (state.geometry) renderBars();
 }
 
@@ -274,13 +318,12 @@ function applyTwin() {
 
 $('plan-start').onclick = async () => {
   if (!state.cage) return;
+  const seed = Number($('plan-seed').value), threads = Number($('plan-threads').value);
   try {
-    const { body } = await api.send('POST', `/api/v1/cages/${state.cage.id}/plans`,
-      { seed: Number($('plan-seed').value), threads: Number($('plan-threads').value) },
-      { 'Idempotency-Key': `${state.cage.id}-${Date.now()}` });
-    state.job = body;
-    renderJob();
-  } catch (e) { showError($('job-text'), e); $('job-box').hidden = false; }
+    const { body } = await api.send('POST', `/api/v1/cages/${state.cage.id}/plans`, { seed, threads },
+      { 'Idempotency-Key': `${state.cage.id}-${seed}-${threads}-${Date.now()}` });
+    trackJob(body);
+  } catch (e) { $('job-box').hidden = false; showError($('job-text'), e, 'The plan was not started'); }
 };
 
 $('plan-cancel').onclick = async () => {
@@ -289,12 +332,33 @@ $('plan-cancel').onclick = async () => {
   await refreshJob();
 };
 
+// Starts following a planning job: progress from the stream (job events), the plan when done.
+function trackJob(job) {
+  state.job = job;
+  state.jobClock = { since: performance.now(), done: job.progress?.done ?? 0 };
+  state.jobFailures = new Map();
+  renderJob();
+}
+
 async function refreshJob() {
   if (!state.job) return;
   const { body } = await api.get(`/api/v1/jobs/${state.job.id}`);
+  const finishedNow = body.state === 'succeeded' && state.job.state !== 'loaded';
   state.job = body;
   renderJob();
-  if (body.state === 'succeeded' && body.plan_id) await loadPlan(body.plan_id);
+  if (finishedNow && body.plan_id) {
+    state.job.state = 'loaded';  // the plan is loaded once
+    await loadPlan(body.plan_id);
+    renderJob();
+  }
+}
+
+// Estimated time left from the rate bars finished at since this page saw the job start.
+function etaSeconds(done, total) {
+  const c = state.jobClock;
+  if (!c || done <= c.done || total <= done) return null;
+  const elapsed = (performance.now() - c.since) / 1000;
+  return (elapsed / (done - c.done)) * (total - done);
 }
 
 function renderJob() {
@@ -302,91 +366,257 @@ function renderJob() {
   $('job-box').hidden = !j;
   if (!j) return;
   const p = j.progress || {};
-  const total = p.total ?? p.bars_total ?? 0, done = p.done ?? p.bars_done ?? 0;
-  $('job-progress').value = j.state === 'succeeded' ? 1 : (total ? done / total : 0);
-  let text = `Job ${j.id}: ${j.state}`;
-  if (total) text += ` — ${done} of ${total} bars`;
-  if (p.eta_s !== undefined && j.state === 'running') text += `, about ${Math.round(p.eta_s)} s left`;
+  const total = p.total ?? 0, done = p.done ?? 0;
+  const finished = ['succeeded', 'loaded'].includes(j.state);
+  $('job-progress').value = finished ? 1 : (total ? done / total : 0);
+  const params = j.params || {};
+  const state_ = j.state === 'loaded' ? 'succeeded' : j.state;
+  let text = `Planning job ${j.id} (seed ${params.seed ?? '?'}, ${params.threads ?? '?'} threads): ${state_}`;
+  if (total) text += ` — ${finished ? total : done} of ${total} bars planned (${Math.round((100 * (finished ? total : done)) / total)} %)`;
+  const eta = j.state === 'running' ? etaSeconds(done, total) : null;
+  if (eta !== null) text += `, about ${eta < 90 ? `${Math.round(eta)} s` : `${Math.round(eta / 60)} min`} left`;
+  if (j.state === 'running' && p.note) text += ` · last: ${p.note}`;
+  if (j.cancel_requested && j.state === 'running') text += ' · cancelling…';
   if (j.error) text += ` — ${j.error}`;
   $('job-text').textContent = text;
+  $('job-text').className = j.state === 'failed' ? 'status-failed' : '';
   $('plan-cancel').hidden = !(j.state === 'queued' || j.state === 'running') || state.role !== 'engineer';
-  $('job-failures').replaceChildren(...(p.failures || []).map((f) =>
-    el('li', { textContent: `bar ${f.mark ?? f.bar}: ${f.status} — ${f.reason}` })));
+  $('plan-start').disabled = j.state === 'queued' || j.state === 'running';
+  // Failures as the planner reports them (job.progress events carrying `failed`), then the plan's.
+  const failures = [...(state.jobFailures?.values() ?? [])];
+  $('job-failures').replaceChildren(...failures.map((f) =>
+    el('li', { textContent: `${f.mark || `bar ${f.bar}`} failed: ${f.reason}` })));
 }
 
+// The latest plan of the open cage: the twin's bars name the plan they belong to.
 async function loadLatestPlan() {
-  const id = state.cage?.latest_plan_id;
   $('plan-box').hidden = true;
-  if (id) await loadPlan(id);
+  const ids = (state.twin?.bars || []).map((b) => b.plan_id).filter((x) => x);
+  if (ids.length) await loadPlan(Math.max(...ids));
 }
 
 async function loadPlan(id) {
   const res = await api.get(`/api/v1/plans/${id}`);
   state.plan = res.body;
   state.planEtag = res.etag;
+  $('approval').textContent = '';
+  $('approval').className = '';
   renderPlan();
+  await loadTwin();
 }
+
+const fmtTime = (s) => (s === undefined || s === null ? '–' : s < 120 ? `${s.toFixed(1)} s` : `${(s / 60).toFixed(1)} min`);
 
 function renderPlan() {
   const p = state.plan;
   $('plan-box').hidden = !p;
-  if (!p) return;
+  if (!p) { state.timeline = null; playback.unload(); return; }
   const r = p.report || {};
-  const cell = (label, value) => el('div', {}, label, el('b', { textContent: value }));
-  $('plan-summary').replaceChildren(
-    cell('Bars planned', `${r.bars_planned ?? '?'} / ${r.bars_total ?? '?'}`),
-    cell('Success rate', r.bars_total ? `${Math.round((100 * r.bars_planned) / r.bars_total)} %` : '–'),
-    cell('Verified', r.verified ? 'yes' : 'no'),
-    cell('Cycle time', r.cycle_time_s !== undefined ? `${(r.cycle_time_s / 60).toFixed(1)} min` : '–'),
-    cell('Ties per hour', r.ties_per_hour !== undefined ? String(Math.round(r.ties_per_hour)) : '–'),
-    cell('Reused paths', String(r.bars_reused ?? 0)));
-  const failures = r.failures || [];
-  $('job-failures').replaceChildren(...failures.map((f) => el('li', { textContent: `bar ${f.mark ?? f.bar}: ${f.status} — ${f.reason}` })));
-  for (const [fmt, a] of [['json', $('dl-json')], ['rapid', $('dl-rapid')], ['bvbs', $('dl-bvbs')]]) {
-    a.href = `/api/v1/plans/${p.id}/program?format=${fmt}`;
-  }
+  const doc = p.document || {};
   const approved = p.approval;
-  $('approve').disabled = !!approved;
-  $('approval').textContent = approved ? `approved by ${approved.by} at ${approved.at} (immutable)` : '';
-  playback.load(p.document || p.plan || p, state.geometry);
-  const sel = $('play-bar');
-  sel.replaceChildren(...playback.bars.map((b, i) => el('option', { value: String(i), textContent: `${i + 1}. ${b.mark ?? b.bar}` })));
+  const badge = approved
+    ? el('span', { className: 'badge immutable', textContent: 'approved · immutable' })
+    : r.verified ? el('span', { className: 'badge verified', textContent: 'verified' })
+      : el('span', { className: 'badge unverified', textContent: 'not verified' });
+  $('plan-title').replaceChildren(`Plan ${p.id} of ${r.cage ?? state.cage?.name ?? ''} · seed ${r.seed ?? doc.seed ?? '?'}` +
+    ` · ${r.threads ?? '?'} threads · ${p.created_at}`, badge);
+  const cell = (label, value, title) => el('div', { title: title || '' }, label, el('b', { textContent: value }));
+  const total = r.bars_total ?? 0, planned = r.bars_planned ?? 0;
+  $('plan-summary').replaceChildren(
+    cell('Success rate', total ? `${Math.round((100 * planned) / total)} %` : '–', 'bars planned and verified of all bars'),
+    cell('Bars planned', `${planned} / ${total}`),
+    cell('Failed', String(r.bars_failed ?? 0)),
+    cell('Verified', r.verified ? 'yes' : 'no', 'the independent verifier accepted the whole plan'),
+    cell('Cycle time', fmtTime(r.cycle_time_s), 'sum of the planned bars\' cycle times'),
+    cell('Ties per hour', r.ties_per_hour !== undefined ? String(Math.round(r.ties_per_hour)) : '–', 'ties / tying time × 3600'),
+    cell('Ties', String(r.ties ?? '–')),
+    cell('Planning', fmtTime(r.planning_wall_s), 'wall-clock time of the planning job'));
+  // Per bar: status, cycle time, ties, why it failed. Click: jump the playback there.
+  const reportBars = new Map((r.bars || []).map((b) => [b.bar, b]));
+  state.timeline = buildTimeline(doc);
+  const rows = state.timeline.bars.map((b, i) => {
+    const rb = reportBars.get(b.bar) || {};
+    const ok = b.planned;
+    const tr = el('tr', { className: ok ? '' : 'failed' },
+      el('td', { textContent: String(i + 1) }), el('td', { textContent: b.mark || `#${b.bar}` }),
+      el('td', { textContent: ok ? 'planned' : (rb.status || b.status) }),
+      el('td', { textContent: ok ? (rb.cycle_time_s ?? b.cycle_time_s ?? 0).toFixed(1) : '' }),
+      el('td', { textContent: ok ? String(rb.ties ?? b.ties.length) : '' }),
+      el('td', { className: 'reason', textContent: ok ? '' : (rb.reason || b.message || b.status) }));
+    tr.dataset.bar = b.bar;
+    tr.dataset.index = i;
+    tr.onclick = () => { showTab('plan'); playback.pause(); playback.jumpToBar(i); view.select(b.bar); };
+    return tr;
+  });
+  $('plan-bars').tBodies[0].replaceChildren(...rows);
+  $('play-bar').replaceChildren(...state.timeline.bars.map((b, i) =>
+    el('option', { value: String(i), textContent: `${i + 1}. ${b.mark || b.bar}${b.planned ? '' : ' (failed)'}` })));
+  $('play').disabled = !state.timeline.duration;
+  // Approval and downloads.
+  $('approve').disabled = !!approved || !r.verified;
+  $('approve').title = approved ? 'approved plans are immutable' : r.verified ? '' : 'only a verified plan can be approved';
+  if (approved) {
+    setApproval('approved', `Approved by ${approved.approved_by} at ${approved.approved_at}. The plan and its programs are immutable.`);
+  } else if (!r.verified) {
+    const first = (r.failed || [])[0];
+    setApproval('refused', `Cannot be approved: not verified — ${r.bars_failed ?? '?'} of ${total} bars did not plan` +
+      (first ? ` (first: ${first.mark}: ${first.reason})` : '') + '. The server refuses it (409 not-verified).');
+  }
+  const rp = r.replan;
+  if (rp) {
+    const flagged = rp.flagged || [];
+    $('plan-title').append(el('div', { className: 'muted', textContent: `Replan of the rest of execution ${rp.execution_id}: ${(rp.bars || []).length} bars.` }));
+    if (flagged.length) {
+      $('plan-title').append(el('div', { className: 'status-failed', textContent:
+        `Before approving, a person must take ${flagged.map((f) => `${barMark(f.bar)} (${f.state}${f.reason ? `: ${f.reason}` : ''})`).join(', ')} out of the cell and put it back into the fixture.` }));
+    }
+  }
+  for (const b of document.querySelectorAll('button.dl')) {
+    b.disabled = !approved;
+    b.title = approved ? `download the ${b.dataset.format.toUpperCase()} program` : 'programs are made when the plan is approved';
+  }
+  $('dl-status').textContent = approved ? '' : '(available once approved)';
+  if (state.tab === 'plan') startPlayback(); else showLiveColours();
+}
+
+// In the Plan tab the 3D view plays the plan back.
+function startPlayback() {
+  if (!state.timeline) return;
+  playback.load(state.timeline);
+  view.fitToView('work');
+  $('play').textContent = 'Play';
+}
+
+function setApproval(kind, text) {
+  $('approval').className = kind;
+  $('approval').textContent = text;
 }
 
 $('approve').onclick = async () => {
   if (!state.plan) return;
+  const id = state.plan.id;
   try {
-    await api.send('POST', `/api/v1/plans/${state.plan.id}/approve`, {}, { 'If-Match': state.planEtag || '' });
-    await loadPlan(state.plan.id);
+    await api.send('POST', `/api/v1/plans/${id}/approve`, undefined, { 'If-Match': state.planEtag || '' });
+    await loadPlan(id);
+    // the stream's plan event also arrives; the plan shown is the one just reloaded
   } catch (e) {
-    const by = e.problem?.approved_by || e.problem?.changed_by;
-    $('approval').textContent = e.status === 412
-      ? `Not approved: the plan changed since you loaded it${by ? ` (${by})` : ''}. Reload and review it again.`
-      : `Not approved: ${e.problem?.detail || e.message}`;
+    const pr = e.problem || {};
+    let text;
+    if (e.status === 412) {
+      const a = pr.approval;
+      text = a
+        ? `Not approved by you: ${a.approved_by} approved this plan at ${a.approved_at} while you were reviewing it (your ETag ${pr.sent_etag}, now ${pr.current_etag}).`
+        : `Not approved: the plan changed since you loaded it (your ETag ${pr.sent_etag}, now ${pr.current_etag}). Review it again.`;
+    } else if (e.status === 409) {
+      text = `Not approved (409 ${pr.type?.split(':').pop() || 'conflict'}): ${pr.detail || e.message}`;
+    } else {
+      text = `Not approved: ${pr.detail || e.message}`;
+    }
+    try { await loadPlan(id); } catch { /* keep what is shown */ }
+    setApproval('refused', text);
+  }
+};
+
+// Downloads one program of the approved plan (the token goes in the header, so not a plain link).
+for (const b of document.querySelectorAll('button.dl')) {
+  b.onclick = async () => {
+    const p = state.plan;
+    if (!p) return;
+    const fmt = b.dataset.format;
+    $('dl-status').textContent = `downloading ${fmt}…`;
+    try {
+      const res = await fetch(`/api/v1/plans/${p.id}/program?format=${fmt}`, { headers: { Authorization: `Bearer ${api.token()}` } });
+      if (!res.ok) {
+        const pr = await res.json().catch(() => ({}));
+        throw new api.ApiError(res.status, pr);
+      }
+      const blob = await res.blob();
+      const a = el('a', { href: URL.createObjectURL(blob), download: `plan-${p.id}.${{ json: 'json', rapid: 'mod', bvbs: 'abs' }[fmt]}` });
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+      $('dl-status').textContent = `${fmt}: ${blob.size} bytes`;
+    } catch (e) {
+      $('dl-status').textContent = `${fmt}: ${e.problem?.detail || e.message}`;
+    }
+  };
+}
+
+// Replans the bars not yet done from the cage as it stands in the twin (issue 11 item 4;
+// POST /api/v1/executions/{id}/replan): allowed while the execution is paused or failed.
+$('replan').onclick = async () => {
+  const ex = state.twin?.execution;
+  if (!ex) return;
+  $('replan').disabled = true;
+  try {
+    const { body } = await api.send('POST', `/api/v1/executions/${ex.id}/replan`,
+      { seed: Number($('plan-seed').value), threads: Number($('plan-threads').value) });
+    $('replan-result').replaceChildren(el('div', { textContent: `Replanning the rest of execution ${ex.id}: job ${body.id} ${body.state}. The new plan opens in the Plan tab when it is done; review and approve it there.` }));
+    trackJob(body);
+  } catch (e) {
+    showError($('replan-result'), e, 'Replanning was refused');
+  } finally {
+    $('replan').disabled = false;
   }
 };
 
 $('play').onclick = () => { playback.toggle(); $('play').textContent = playback.playing ? 'Pause' : 'Play'; };
 $('play-speed').onchange = (e) => { playback.speed = Number(e.target.value); };
-$('scrub').oninput = (e) => playback.seek((Number(e.target.value) / 1000) * playback.duration);
-$('play-bar').onchange = (e) => playback.jumpToBar(Number(e.target.value));
-$('fit-view').onclick = () => view.fitToView();
+$('scrub').oninput = (e) => { playback.pause(); playback.seek((Number(e.target.value) / 1000) * playback.duration); };
+$('play-bar').onchange = (e) => { playback.pause(); playback.jumpToBar(Number(e.target.value)); };
+$('fit-view').onclick = () => view.fitToView(state.tab === 'plan' && state.timeline ? 'work' : 'cage');
+
+// Outside the Plan tab the 3D view shows the cage as the twin has it (every bar, coloured by
+// its build state), the robots at home.
+function showLiveColours() {
+  playback.pause();
+  playback.unload();
+  for (const b of state.twin?.bars || []) view.setBarStatus(b.bar, b.state);
+}
 
 // ---------- tabs ----------
 
 function showTab(name) {
+  const before = state.tab;
+  state.tab = name;
   for (const b of document.querySelectorAll('#tabs button')) b.classList.toggle('active', b.dataset.tab === name);
   for (const t of document.querySelectorAll('.tab')) t.hidden = t.id !== `tab-${name}`;
+  if (name === before) return;
+  if (name === 'plan') startPlayback(); else if (before === 'plan') showLiveColours();
 }
 for (const b of document.querySelectorAll('#tabs button')) b.onclick = () => showTab(b.dataset.tab);
 
 // ---------- event stream ----------
 
-function logEvent(ev) {
+// One line per event, for people: what happened, to which bar, why.
+function describeEvent(ev) {
   const d = ev.data || {};
-  const fault = /fault|fail|estop|e_stop/.test(d.kind || ev.kind || '');
-  const li = el('li', { value: ev.seq, className: fault ? 'fault' : '',
-    textContent: `${ev.topic} ${ev.entity ?? ''} ${d.kind ?? ''} ${d.bar !== undefined ? 'bar ' + d.bar : ''} ${d.message ?? d.reason ?? ''}` });
+  const type = d.type || ev.topic;
+  switch (type) {
+    case 'job.progress': return `job ${d.job_id}: ${d.done} of ${d.total} bars${d.note ? ` (last: ${d.note})` : ''}`;
+    case 'bar.updated': {
+      const what = (d.event === 'tie_done' || d.event === 'tie_made') ? `tie ${d.tie_id} done (${d.ties_done}/${d.ties_total})` : (d.event || d.state);
+      return `bar ${barMark(d.bar_id)}: ${what}${d.reason ? ` — ${d.reason}` : ''}`;
+    }
+    default: {
+      const parts = [type];
+      for (const k of ['job_id', 'cage_id', 'plan_id', 'execution_id', 'state', 'kind']) if (d[k] !== undefined) parts.push(`${k.replace('_id', '')} ${d[k]}`);
+      if (d.error || d.reason || d.message) parts.push(`— ${d.error || d.reason || d.message}`);
+      return parts.join(' ');
+    }
+  }
+}
+
+function isFault(ev) {
+  const d = ev.data || {};
+  return /fault|fail|estop|e_stop|stop/.test(`${d.type || ''} ${d.event || ''} ${d.kind || ''} ${d.state || ''}`) &&
+    !/succeeded/.test(d.state || '');
+}
+
+function logEvent(ev) {
+  const li = el('li', { value: ev.seq, className: isFault(ev) ? 'fault' : '', textContent: `${ev.time?.slice(11, 19) ?? ''} ${describeEvent(ev)}` });
+  li.dataset.seq = ev.seq;
   const log = $('event-log');
   log.prepend(li);
   while (log.children.length > 500) log.lastChild.remove();
@@ -395,9 +625,24 @@ function logEvent(ev) {
 function onEvent(ev) {
   logEvent(ev);
   const d = ev.data || {};
-  if (ev.topic === 'job' && state.job && String(ev.entity) === String(state.job.id)) {
-    if (d.progress) state.job.progress = d.progress;
-    if (d.state) state.job.state = d.state;
+  if (ev.topic === 'job') {
+    const mine = state.job && String(d.job_id) === String(state.job.id);
+    // A planning job for the open cage started elsewhere (another engineer, the BIM toolchain).
+    if (!mine && state.cage && d.cage_id === state.cage.id && d.type === 'job.queued' &&
+        !(state.job && ['queued', 'running'].includes(state.job.state))) {
+      trackJob({ id: d.job_id, state: d.state, progress: {}, params: {} });
+      refreshJob();
+      return;
+    }
+    if (!mine) return;
+    if (d.type === 'job.progress') {
+      state.job.progress = { done: d.done, total: d.total, note: d.note };
+      for (const f of d.failed || []) state.jobFailures.set(f.bar, f);
+      if (d.last && d.last.status && d.last.status !== 'success') state.jobFailures.set(d.last.bar, d.last);
+    } else if (d.state) {
+      state.job.state = d.state;
+      if (d.error) state.job.error = d.error;
+    }
     renderJob();
     if (d.state && ['succeeded', 'failed', 'cancelled'].includes(d.state)) refreshJob();
   }
@@ -410,6 +655,7 @@ function onEvent(ev) {
     } else loadTwin();
   }
   if (ev.topic === 'execution' && state.cage) loadTwin();
+  if (ev.topic === 'plan' && state.plan && String(d.plan_id) === String(state.plan.id)) loadPlan(state.plan.id);
   if (ev.topic === 'cage') loadCages();
 }
 

@@ -1,63 +1,172 @@
-// Plan playback: the cell building the cage, bar by bar, from the plan's time-stamped 27-DOF
-// waypoints (docs/formats/plan-json.md). Robots are posed by forward kinematics (js/fk.js via
-// CellView.setState), the held bar follows its recorded pose, bars appear when placed.
+// Plan playback: the cell building the cage, bar by bar, from the plan document's time-stamped
+// 27-DOF waypoints (docs/formats/plan-json.md). The timeline is plain data (no DOM, no three.js)
+// so that it is unit-tested under node (web/tests/unit/playback.test.mjs); `Playback` drives a
+// view with it (CellView: setState, setBarVisible, setBarStatus, setMovingBar, setTiesVisible).
+//
+// Per bar of the plan, in installation order: the robots follow the waypoints (linear in joint
+// space between two timestamps, as the cell moves); the bar being installed lies in the fixture
+// until a gripper holds it, moves with the grippers (its recorded pose X_CellBar), and is in its
+// place from the first `bar_in_place` segment on; each tie appears when the tying tool's dwell at
+// it ends. A failed bar has no segments: it is not installed and shown as failed.
 
-// Accepts a plan document: {bars: [{bar, mark, status, segments: [{kind, waypoints: [{t_s, q,
-// X_CellBar?}]}]}]}. Waypoint times may be per bar (starting at 0) or absolute; both work.
+// Gap between two bars on the shared time axis (s): every bar starts and ends at home, so none
+// is needed for continuity; a small one makes the bar boundary visible on the scrub bar.
+const BAR_GAP_S = 0.25;
+
+// The pose of the installed bar at a waypoint: where it is and in which phase.
+//   'fixture': lying in the fixture (no gripper holds it yet); 'held': carried; 'placed': in place.
+function phaseOf(segment) {
+  if (segment.bar_in_place) return 'placed';
+  return (segment.gripping || []).length ? 'held' : 'fixture';
+}
+
+// Builds the timeline of a plan document. Returns
+//   { bars: [{bar, mark, status, message, planned, start, end, cycle_time_s, X_placed,
+//             ties: [{tie, t, robot, q}]}],
+//     t: Float64Array (time of each waypoint on the shared axis), q: [27-arrays], pose: [{xyz_m,
+//     quat_wxyz}|null], phase: [string], barIndex: Int32Array, duration }
+// Waypoints of all planned bars are concatenated; a bar's times are shifted by its start.
+export function buildTimeline(doc) {
+  const bars = [];
+  const t = [], q = [], pose = [], phase = [], barIndex = [];
+  let offset = 0;
+  for (const b of doc?.bars || []) {
+    const segments = b.segments || [];
+    const entry = {
+      bar: b.bar_id, mark: b.mark, status: b.status, message: b.message,
+      planned: b.status === 'success' && segments.length > 0,
+      start: offset, end: offset, cycle_time_s: b.cycle_time_s ?? 0, X_placed: null, ties: [],
+    };
+    const index = bars.length;
+    bars.push(entry);
+    if (!entry.planned) continue;
+    let last = 0;
+    for (const seg of segments) {
+      const ph = phaseOf(seg);
+      for (const wp of seg.waypoints || []) {
+        last = Math.max(last, wp.t_s);
+        t.push(offset + wp.t_s);
+        q.push(wp.q);
+        pose.push(wp.bar || null);
+        phase.push(ph);
+        barIndex.push(index);
+        if (ph === 'placed' && !entry.X_placed && wp.bar) entry.X_placed = wp.bar;
+      }
+    }
+    // Where the tying tool is at each tie: the waypoint of the tie segment's dwell.
+    for (const seg of segments) {
+      if (seg.kind !== 'tie' || seg.tie_id === null || seg.tie_id === undefined) continue;
+      const ev = (b.tie_events || []).find((e) => e.tie_id === seg.tie_id);
+      const wps = seg.waypoints || [];
+      const dw = Number.isInteger(seg.dwell_waypoint) ? wps[seg.dwell_waypoint] : wps[wps.length - 1];
+      if (!dw) continue;
+      entry.ties.push({
+        tie: seg.tie_id, robot: seg.robot,
+        t: offset + (ev ? ev.t_s + ev.dwell_s : dw.t_s + (seg.dwell_s || 0)), q: dw.q,
+      });
+    }
+    entry.end = offset + last;
+    offset = entry.end + BAR_GAP_S;
+  }
+  return {
+    bars, t: Float64Array.from(t), q, pose, phase, barIndex: Int32Array.from(barIndex),
+    duration: t.length ? t[t.length - 1] : 0,
+  };
+}
+
+// Index of the last waypoint at or before time `time` (0 when before the first).
+export function waypointAt(timeline, time) {
+  const ts = timeline.t;
+  let lo = 0, hi = ts.length - 1;
+  if (hi < 0) return -1;
+  while (lo < hi) {
+    const mid = (lo + hi + 1) >> 1;
+    if (ts[mid] <= time) lo = mid; else hi = mid - 1;
+  }
+  return lo;
+}
+
+function lerpPose(a, b, f) {
+  if (!a || !b || f <= 0) return a;
+  if (f >= 1) return b;
+  const xyz_m = a.xyz_m.map((v, k) => v + (b.xyz_m[k] - v) * f);
+  // Normalized linear interpolation of the quaternion (shortest way): within one waypoint step
+  // the rotation is small, so this is SLERP to well below a pixel.
+  const dot = a.quat_wxyz.reduce((s, v, k) => s + v * b.quat_wxyz[k], 0);
+  const sign = dot < 0 ? -1 : 1;
+  const qv = a.quat_wxyz.map((v, k) => v + (sign * b.quat_wxyz[k] - v) * f);
+  const n = Math.hypot(...qv);
+  return { xyz_m, quat_wxyz: qv.map((v) => v / n) };
+}
+
+// The state of the cell at time `time`: {q (27), barIndex, phase, pose (X_CellBar of the bar
+// being installed)}. Between two waypoints of one bar the cell moves linearly in joint space.
+export function stateAt(timeline, time) {
+  const i = waypointAt(timeline, time);
+  if (i < 0) return null;
+  const j = Math.min(i + 1, timeline.t.length - 1);
+  const sameBar = timeline.barIndex[j] === timeline.barIndex[i];
+  const dt = timeline.t[j] - timeline.t[i];
+  const f = sameBar && dt > 0 ? Math.min(1, Math.max(0, (time - timeline.t[i]) / dt)) : 0;
+  const a = timeline.q[i], b = timeline.q[j];
+  return {
+    q: f > 0 ? a.map((v, k) => v + (b[k] - v) * f) : a,
+    barIndex: timeline.barIndex[i],
+    phase: timeline.phase[i],
+    pose: f > 0 && timeline.phase[j] === timeline.phase[i] ? lerpPose(timeline.pose[i], timeline.pose[j], f) : timeline.pose[i],
+  };
+}
+
+// Drives a CellView along a timeline: play / pause / speed / seek / jump to a bar.
 export class Playback {
   constructor(view, { onFrame } = {}) {
     this.view = view;
     this.onFrame = onFrame;
-    this.bars = [];
-    this.timeline = [];   // [{t, q, held, X, barIndex}]
-    this.duration = 0;
+    this.timeline = buildTimeline(null);
     this.t = 0;
     this.speed = 4;
     this.playing = false;
-    this.last = null;
   }
 
-  load(plan, geometry) {
+  get bars() { return this.timeline.bars; }
+  get duration() { return this.timeline.duration; }
+
+  // Loads a plan document; the view must hold the plan's cage. Ties are placed where the
+  // tying robot's TCP is at its dwell (the view computes it by forward kinematics).
+  // `doc`: a plan document, or a timeline from buildTimeline.
+  load(doc) {
     this.pause();
-    this.bars = (plan?.bars || []).filter((b) => (b.segments || []).length);
-    this.timeline = [];
-    let offset = 0;
-    this.barStart = [];
-    this.barEnd = [];
-    this.bars.forEach((bar, i) => {
-      this.barStart.push(offset);
-      let last = offset, base = null;
-      for (const seg of bar.segments) {
-        for (const wp of seg.waypoints || []) {
-          let t = typeof wp.t_s === 'number' ? wp.t_s : null;
-          if (t === null) t = last - offset + 0.05;
-          if (base === null) base = t;
-          const abs = offset + (t - base);
-          last = Math.max(last, abs);
-          this.timeline.push({ t: last, q: wp.q, held: seg.bar_held ?? !!wp.X_CellBar, X: wp.X_CellBar, barIndex: i, bar: bar.bar });
-        }
-      }
-      this.barEnd.push(last);
-      offset = last + 0.5;
-    });
-    this.duration = this.timeline.length ? this.timeline[this.timeline.length - 1].t : 0;
-    this.planned = new Set(this.bars.map((b) => b.bar));
-    this.geometry = geometry;
+    this.timeline = doc?.t instanceof Float64Array ? doc : buildTimeline(doc);
+    this.view.setTieMarkers?.(this.timeline.bars.flatMap((b) => b.ties));
+    this.t = 0;
     this.seek(0);
+  }
+
+  unload() {
+    this.pause();
+    this.timeline = buildTimeline(null);
+    this.view.setTieMarkers?.([]);
+    this.view.setMovingBar(null);
+    for (const b of this.view.bars?.keys?.() ?? []) {
+      this.view.setBarVisible(b, true);
+      this.view.setBarStatus(b, null);
+    }
+    this.view.setState(null);
+    this.current = -1;
   }
 
   toggle() { if (this.playing) this.pause(); else this.play(); }
 
   play() {
-    if (!this.timeline.length) return;
+    if (!this.timeline.t.length) return;
     if (this.t >= this.duration) this.t = 0;
     this.playing = true;
-    this.last = performance.now();
+    let last = performance.now();
     const step = (now) => {
       if (!this.playing) return;
-      this.seek(this.t + ((now - this.last) / 1000) * this.speed);
-      this.last = now;
-      if (this.t >= this.duration) { this.playing = false; return; }
+      this.seek(this.t + ((now - last) / 1000) * this.speed);
+      last = now;
+      if (this.t >= this.duration) { this.playing = false; this.onFrame?.(this.t, this.duration, this.current, false); return; }
       requestAnimationFrame(step);
     };
     requestAnimationFrame(step);
@@ -65,29 +174,42 @@ export class Playback {
 
   pause() { this.playing = false; }
 
-  jumpToBar(i) { if (this.barStart?.[i] !== undefined) this.seek(this.barStart[i]); }
+  // Jumps to the start of bar `i` (index into bars); a failed bar has no motion: the view then
+  // shows the cage as it stands when that bar's turn comes.
+  jumpToBar(i) {
+    const b = this.timeline.bars[i];
+    if (b) this.seek(b.start);
+  }
 
-  seek(t) {
-    this.t = Math.max(0, Math.min(t, this.duration));
-    if (!this.timeline.length) return;
-    // Binary search for the last waypoint at or before t.
-    let lo = 0, hi = this.timeline.length - 1;
-    while (lo < hi) {
-      const mid = (lo + hi + 1) >> 1;
-      if (this.timeline[mid].t <= this.t) lo = mid; else hi = mid - 1;
+  seek(time) {
+    this.t = Math.max(0, Math.min(time, this.duration));
+    const tl = this.timeline;
+    const s = stateAt(tl, this.t);
+    let current = -1;
+    if (s) {
+      current = s.barIndex;
+      this.view.setState(s.q);
     }
-    const a = this.timeline[lo];
-    const b = this.timeline[Math.min(lo + 1, this.timeline.length - 1)];
-    const f = b.t > a.t ? (this.t - a.t) / (b.t - a.t) : 0;
-    const q = a.q.map((v, k) => v + (b.q[k] - v) * (b.barIndex === a.barIndex ? f : 0));
-    this.view.setState(q);
-    // Bars before the current one are in place; the current one is held or placed.
-    const current = a.barIndex;
-    this.bars.forEach((bar, i) => {
-      const placed = i < current || (i === current && !a.held && this.t >= this.barEnd[i] - 1e-9);
-      this.view.setBarVisible(bar.bar, placed || !this.planned.has(bar.bar));
+    // Bars installed before the current one are in place; the current one is where its phase
+    // says; the ones after it are not there yet. Failed bars never arrive: shown as failed.
+    tl.bars.forEach((bar, i) => {
+      if (!bar.planned) {
+        this.view.setBarVisible(bar.bar, true);
+        this.view.setBarStatus(bar.bar, 'failed');
+        return;
+      }
+      this.view.setBarStatus(bar.bar, null);
+      const inPlace = i < current || (i === current && s.phase === 'placed');
+      this.view.setBarVisible(bar.bar, current < 0 ? true : inPlace);
     });
-    this.view.setHeldBar(a.held ? a.bar : null, a.held ? a.X : null);
-    this.onFrame?.(this.t, this.duration, current);
+    const cur = tl.bars[current];
+    if (s && cur && s.phase !== 'placed' && s.pose && cur.X_placed) {
+      this.view.setMovingBar(cur.bar, s.pose, cur.X_placed, s.phase);
+    } else {
+      this.view.setMovingBar(null);
+    }
+    this.view.showTiesUntil?.(this.t);
+    this.current = current;
+    this.onFrame?.(this.t, this.duration, current, this.playing);
   }
 }

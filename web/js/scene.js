@@ -9,7 +9,7 @@ export const GROUP_COLORS = ['#3b82f6', '#f59e0b', '#10b981', '#a855f7', '#ef444
   '#eab308', '#6366f1'];
 export const STATUS_COLORS = {
   planned: null, approved: null, // keep the group colour
-  picked: '#facc15', placed: '#fb923c', tying: '#f472b6', tied: '#22c55e', failed: '#dc2626',
+  requested: '#a3e635', picked: '#facc15', placed: '#fb923c', tying: '#f472b6', tied: '#22c55e', failed: '#dc2626',
   selected: '#ffffff',
 };
 const BACKGROUND = 0x1b1f27;
@@ -79,6 +79,7 @@ export class CellView {
     this.cellGroup = new THREE.Group();
     this.cageGroup = new THREE.Group();
     this.heldGroup = new THREE.Group();
+    this.movingMeshes = new Map();  // bar id -> mesh of the bar moving during playback
     this.selectionGroup = new THREE.Group();
     this.scene.add(this.cellGroup, this.cageGroup, this.heldGroup, this.selectionGroup);
     this.robots = [];
@@ -127,7 +128,8 @@ export class CellView {
       const tool = cell.tools[r.tool];
       const mat = new THREE.MeshStandardMaterial({ color: robotColors[i % 3], roughness: 0.5 });
       const toolMat = new THREE.MeshStandardMaterial({ color: 0xd1d5db, roughness: 0.4 });
-      const gantryMat = new THREE.MeshStandardMaterial({ color: 0x94a3b8, roughness: 0.7 });
+      // The gantry structure is see-through so that it does not hide the arms and the cage.
+      const gantryMat = new THREE.MeshStandardMaterial({ color: 0x94a3b8, roughness: 0.7, transparent: true, opacity: 0.3, depthWrite: false });
       const frames = {};
       const frameGroup = (name) => {
         if (!frames[name]) {
@@ -163,6 +165,9 @@ export class CellView {
   // diameter_m, centerline_m: [[x,y,z],...] (cage frame)}], supports: [...]}.
   setCage(geometry) {
     this.cageGroup.clear();
+    this.heldGroup.clear();
+    this.movingMeshes.clear();
+    this.setTieMarkers([]);
     this.selectionGroup.clear();
     this.selected = undefined;
     this.bars.clear();
@@ -219,7 +224,6 @@ export class CellView {
     if (!b) return;
     const statusColor = b.status && STATUS_COLORS[b.status] ? new THREE.Color(STATUS_COLORS[b.status]) : null;
     let c = statusColor ?? b.base;
-    if (b.hidden) c = new THREE.Color(BACKGROUND);
     if (this.selected === id) c = c.clone().lerp(new THREE.Color(1, 1, 1), 0.6);
     const attr = b.mesh.geometry.attributes.color;
     for (let i = b.start; i < b.start + b.count; i++) attr.setXYZ(i, c.r, c.g, c.b);
@@ -228,17 +232,27 @@ export class CellView {
 
   setBarStatus(id, status) {
     const b = this.bars.get(id);
-    if (!b) return;
+    if (!b || b.status === status) return;
     b.status = status;
     this.paintBar(id);
   }
 
-  // During playback bars not yet installed are hidden (drawn as background, not pickable).
+  // During playback bars not yet installed are hidden: their vertices collapse onto one point
+  // (no pixels, not pickable) and come back from the saved positions when shown.
   setBarVisible(id, visible) {
     const b = this.bars.get(id);
     if (!b || b.hidden === !visible) return;
     b.hidden = !visible;
-    this.paintBar(id);
+    const attr = b.mesh.geometry.attributes.position;
+    const arr = attr.array;
+    if (!b.mesh.userData.positions) b.mesh.userData.positions = arr.slice();
+    const saved = b.mesh.userData.positions;
+    for (let i = b.start * 3; i < (b.start + b.count) * 3; i += 3) {
+      if (visible) { arr[i] = saved[i]; arr[i + 1] = saved[i + 1]; arr[i + 2] = saved[i + 2]; }
+      else { arr[i] = saved[b.start * 3]; arr[i + 1] = saved[b.start * 3 + 1]; arr[i + 2] = saved[b.start * 3 + 2]; }
+    }
+    attr.needsUpdate = true;
+    if (this.selected === id) this.select(id);
   }
 
   // Selects bar `id`: brightened, and outlined by a thicker translucent tube so that a thin bar
@@ -260,22 +274,72 @@ export class CellView {
     this.selectionGroup.add(mesh);
   }
 
-  // The bar carried by the robots, drawn separately at its cell pose.
-  setHeldBar(barId, X_CellBar) {
-    this.heldGroup.clear();
-    if (barId === null || barId === undefined || !X_CellBar || !this.geometry) return;
-    const bar = this.geometry.bars.find((b) => b.id === barId);
-    if (!bar) return;
-    // centerline_m is in the cage frame; bar_frame gives X_CageRebar so that the held bar's
-    // points are X_CellBar * X_CageRebar^-1 * p_Cage.
-    const X_CageRebar = bar.pose ? matrixFromPose(bar.pose) : new THREE.Matrix4();
-    const M = matrixFromPose(X_CellBar).multiply(X_CageRebar.clone().invert());
-    const pts = bar.centerline_m.map((p) => new THREE.Vector3(...p));
-    const curve = new THREE.CatmullRomCurve3(pts, false, 'centripetal', 0);
-    const tube = new THREE.TubeGeometry(curve, Math.min(400, pts.length * 2), Math.max(bar.diameter_m / 2, 0.002), 8, false);
-    const mesh = new THREE.Mesh(tube, new THREE.MeshStandardMaterial({ color: STATUS_COLORS.picked }));
-    mesh.applyMatrix4(M);
-    this.heldGroup.add(mesh);
+  // The bar being installed during playback, drawn at its cell pose X_CellBar ({xyz_m,
+  // quat_wxyz}) while it lies in the fixture or is carried. The geometry's centreline is in the
+  // cage frame and X_placed is the bar's pose in its place, so the moving bar's points are
+  // X_CellBar * X_placed^-1 * X_CellCage * p_Cage. One mesh per bar, built once, moved by matrix.
+  // `phase`: 'fixture' or 'held' (colour). null: no moving bar.
+  setMovingBar(barId, X_CellBar, X_placed, phase) {
+    for (const m of this.heldGroup.children) m.visible = false;
+    if (barId === null || barId === undefined || !X_CellBar || !X_placed || !this.geometry) return;
+    let mesh = this.movingMeshes.get(barId);
+    if (!mesh) {
+      const bar = this.geometry.bars.find((b) => b.id === barId);
+      if (!bar || bar.centerline_m.length < 2) return;
+      const pts = bar.centerline_m.map((p) => new THREE.Vector3(...p));
+      const curve = new THREE.CatmullRomCurve3(pts, false, 'centripetal', 0);
+      const tube = new THREE.TubeGeometry(curve, Math.min(400, Math.max(8, pts.length * 2)),
+        Math.max(bar.diameter_m / 2, 0.002), 8, false);
+      mesh = new THREE.Mesh(tube, new THREE.MeshStandardMaterial({ color: STATUS_COLORS.picked, roughness: 0.5 }));
+      mesh.matrixAutoUpdate = false;
+      mesh.raycast = () => {};
+      this.movingMeshes.set(barId, mesh);
+      this.heldGroup.add(mesh);
+    }
+    mesh.matrix.copy(matrixFromPose(X_CellBar).multiply(matrixFromPose(X_placed).invert()).multiply(this.X_CellCage));
+    mesh.material.color.set(phase === 'fixture' ? '#94a3b8' : STATUS_COLORS.picked);
+    mesh.visible = true;
+    mesh.userData.bar = barId;
+    mesh.userData.phase = phase;
+  }
+
+  // The moving bar shown now: {bar, phase} or null (for the tests and for debugging).
+  movingBar() {
+    const m = this.heldGroup.children.find((c) => c.visible);
+    return m ? { bar: m.userData.bar, phase: m.userData.phase } : null;
+  }
+
+  // Tie markers for playback: [{tie, t, robot (1-based), q (27)}], each drawn as a small sphere
+  // where the tying robot's TCP is at its dwell (forward kinematics of the plan's joints).
+  setTieMarkers(ties) {
+    if (this.tieMesh) { this.scene.remove(this.tieMesh); this.tieMesh.geometry.dispose(); this.tieMesh = null; }
+    this.tieTimes = [];
+    if (!ties.length || !this.prepared) return;
+    const sorted = [...ties].sort((a, b) => a.t - b.t);
+    const mesh = new THREE.InstancedMesh(new THREE.SphereGeometry(0.012, 10, 8),
+      new THREE.MeshStandardMaterial({ color: 0xf472b6, emissive: 0x831843 }), sorted.length);
+    const m = new THREE.Matrix4();
+    sorted.forEach((tie, i) => {
+      const r = (tie.robot ?? 2) - 1;
+      const F = robotFrames(this.prepared, r, tie.q.slice(r * DOF_PER_ROBOT, (r + 1) * DOF_PER_ROBOT));
+      m.makeTranslation(F.tcp[3], F.tcp[7], F.tcp[11]);
+      mesh.setMatrixAt(i, m);
+    });
+    mesh.instanceMatrix.needsUpdate = true;
+    mesh.count = 0;
+    mesh.raycast = () => {};
+    this.tieMesh = mesh;
+    this.tieTimes = sorted.map((x) => x.t);
+    this.scene.add(mesh);
+  }
+
+  // Shows the ties made by time t (seconds on the playback axis). Returns how many.
+  showTiesUntil(t) {
+    if (!this.tieMesh) return 0;
+    let k = 0;
+    while (k < this.tieTimes.length && this.tieTimes[k] <= t) k++;
+    this.tieMesh.count = k;
+    return k;
   }
 
   // Removes the cage (signed out, or before another cage loads).
@@ -283,6 +347,8 @@ export class CellView {
     this.cageGroup.clear();
     this.selectionGroup.clear();
     this.heldGroup.clear();
+    this.movingMeshes.clear();
+    this.setTieMarkers([]);
     this.bars.clear();
     this.meshes = [];
     this.geometry = null;
@@ -291,9 +357,19 @@ export class CellView {
 
   // Frames the cage (else the cell): looks at it from the front-left and above, across its
   // longest horizontal extent, from just far enough that every corner of its box is in view.
-  fitToView() {
+  // `what`: 'cage' (default; the cell when there is no cage) or 'work' (the cage and the robots
+  // and fixture around it: for playback).
+  fitToView(what = 'cage') {
     const target = this.cageGroup.children.length ? this.cageGroup : this.cellGroup;
     const box = new THREE.Box3().setFromObject(target);
+    if (what === 'work' && this.prepared) {
+      // The robots as they stand now, and the fixture where the bars come from.
+      for (const r of this.robots) {
+        for (const [name, g] of Object.entries(r.frames)) if (name !== 'bridge' && name !== 'gantry') box.expandByObject(g);
+      }
+      const f = this.prepared.cell.fixture?.pose?.xyz_m;
+      if (f) box.expandByPoint(new THREE.Vector3(...f));
+    }
     if (box.isEmpty()) return;
     const center = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3());
@@ -303,7 +379,8 @@ export class CellView {
     const side = alongX ? new THREE.Vector3(0, -1, 0) : new THREE.Vector3(1, 0, 0);
     const along = alongX ? new THREE.Vector3(1, 0, 0) : new THREE.Vector3(0, 1, 0);
     const dir = side.multiplyScalar(Math.cos(0.44)).add(along.multiplyScalar(-Math.sin(0.44)));
-    dir.multiplyScalar(Math.cos(0.61)).add(new THREE.Vector3(0, 0, Math.sin(0.61))).normalize();
+    const elevation = what === 'work' ? 0.95 : 0.61;  // playback looks down past the bridges
+    dir.multiplyScalar(Math.cos(elevation)).add(new THREE.Vector3(0, 0, Math.sin(elevation))).normalize();
     // Camera basis for that direction (z up), then the distance at which each corner fits.
     const back = dir.clone();
     const right = new THREE.Vector3(0, 0, 1).cross(back).normalize();

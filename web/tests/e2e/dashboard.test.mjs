@@ -2,9 +2,7 @@
 // free port, temporary database). Each flow saves a screenshot under build/test-artifacts/,
 // checks that the 3D canvas shows something (pixels that differ from the background), and fails
 // on any console error it did not provoke on purpose.
-// Not here yet (they need the planner, issue [P2]): plan rc1 with the progress bar reaching
-// 100 %, playback, approval with a stale and a current ETag, a simulated cell's events colouring
-// the bars of an approved plan.
+// Planning, playback, approval and the live build are in plan.test.mjs.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import {

@@ -1,69 +1,11 @@
-// End-to-end harness: starts the real rebarcell-server on 127.0.0.1 with a free port and a
-// temporary database, creates tokens, and drives Debian's chromium with playwright-core.
-import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, readFileSync, existsSync, mkdirSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+// End-to-end harness: the real server (../server.mjs) and Debian's chromium driven by
+// playwright-core.
+import { mkdirSync } from 'node:fs';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { ARTIFACTS } from '../server.mjs';
 
-export const ROOT = path.resolve(new URL('../../..', import.meta.url).pathname);
-export const BUILD = process.env.REBARCELL_BINARY_DIR || path.join(ROOT, 'build');
-export const ARTIFACTS = path.join(BUILD, 'test-artifacts');
-const SERVER = path.join(BUILD, 'bin', 'rebarcell-server');
-const CLI = path.join(BUILD, 'bin', 'rebarcell');
-
-export function cli(...args) {
-  return execFileSync(CLI, args, { encoding: 'utf8', maxBuffer: 64 << 20 });
-}
-
-export function createToken(db, role, cell) {
-  const args = ['token', 'create', '--db', db, '--role', role];
-  if (cell) args.push('--cell', cell);
-  const out = execFileSync(SERVER, args, { encoding: 'utf8' }).trim().split('\n');
-  return out[out.length - 1].trim();
-}
-
-export async function startServer({ workers = 1 } = {}) {
-  const dir = mkdtempSync(path.join(tmpdir(), 'rebarcell-e2e-'));
-  const db = path.join(dir, 'test.db');
-  const portFile = path.join(dir, 'port');
-  // Tokens are created before the server starts (the CLI opens the same database).
-  const engineer = createToken(db, 'engineer');
-  const viewer = createToken(db, 'viewer');
-  const proc = spawn(SERVER, ['--db', db, '--port', '0', '--port-file', portFile,
-    '--web', path.join(ROOT, 'web'), '--cell', path.join(ROOT, 'cells', 'default.json'),
-    '--workers', String(workers), '--access-log', path.join(dir, 'access.log')], { stdio: ['ignore', 'pipe', 'pipe'] });
-  let log = '';
-  proc.stdout.on('data', (d) => { log += d; });
-  proc.stderr.on('data', (d) => { log += d; });
-  const deadline = Date.now() + 20000;
-  while (!existsSync(portFile)) {
-    if (Date.now() > deadline || proc.exitCode !== null) throw new Error(`server did not start:\n${log}`);
-    await new Promise((r) => setTimeout(r, 50));
-  }
-  const port = Number(readFileSync(portFile, 'utf8').trim());
-  const base = `http://127.0.0.1:${port}`;
-  return {
-    base, db, dir, engineer, viewer, proc, log: () => log,
-    async stop() {
-      proc.kill('SIGTERM');
-      await new Promise((r) => { if (proc.exitCode !== null) r(); else proc.on('exit', r); });
-      rmSync(dir, { recursive: true, force: true });
-    },
-  };
-}
-
-export async function api(server, method, p, { token = server.engineer, body, type = 'application/json', headers = {} } = {}) {
-  const res = await fetch(server.base + p, {
-    method,
-    headers: { Authorization: `Bearer ${token}`, ...(body !== undefined ? { 'Content-Type': type } : {}), ...headers },
-    body: body === undefined ? undefined : (typeof body === 'string' || body instanceof Uint8Array ? body : JSON.stringify(body)),
-  });
-  const text = await res.text();
-  let json = null;
-  try { json = JSON.parse(text); } catch { /* not JSON */ }
-  return { status: res.status, json, text, headers: res.headers };
-}
+export * from '../server.mjs';
 
 export async function launchBrowser() {
   return chromium.launch({

@@ -1,20 +1,41 @@
-// Writes docs/screenshot.png: the dashboard with rc6 loaded (headless chromium, 1280x800),
-// against a real server with a temporary database. Run after a build: node web/tests/e2e/screenshot.mjs
+// Writes docs/screenshot.png: the dashboard reviewing the real plan of rc1 (headless chromium,
+// 1280x800). The plan is made by the server's planner now, failures and all. The playback is
+// stopped while a bar is carried to its place. A real server with a temporary database is used.
+// Run it after a build: node web/tests/e2e/screenshot.mjs [OUT.png]
+// (env BAR=<mark> picks the carried bar, default: the last bar that planned; SEED, THREADS).
 import path from 'node:path';
 import { cli, startServer, launchBrowser, openDashboard, api, assertConsole, ROOT } from './harness.mjs';
 
 const out = process.argv[2] || path.join(ROOT, 'docs', 'screenshot.png');
-const server = await startServer();
+const server = await startServer({ workers: 1 });
 const browser = await launchBrowser();
 try {
-  const up = await api(server, 'POST', '/api/v1/cages?name=rc6', { body: cli('cage', 'generate', 'rc6') });
+  const up = await api(server, 'POST', '/api/v1/cages?name=rc1', { body: cli('cage', 'generate', 'rc1') });
   if (up.status !== 201) throw new Error(up.text);
+  const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`,
+    { body: { seed: Number(process.env.SEED ?? 1), threads: Number(process.env.THREADS ?? 2) } });
+  if (job.status !== 202) throw new Error(job.text);
+  for (;;) {
+    const j = await api(server, 'GET', `/api/v1/jobs/${job.json.id}`);
+    if (j.json.state === 'succeeded') break;
+    if (!['queued', 'running'].includes(j.json.state)) throw new Error(`planning ${j.json.state}: ${j.json.error}`);
+    await new Promise((r) => setTimeout(r, 500));
+  }
   const page = await openDashboard(browser, server, server.engineer);
-  await page.waitForFunction(() => document.getElementById('cage-title').textContent === 'rc6 — 224 bars', null, { timeout: 30000 });
+  await page.waitForFunction(() => window.rebarcell.state.plan, null, { timeout: 60000 });
+  await page.click('#tabs button[data-tab="plan"]');
   await page.waitForFunction(() => document.getElementById('stream-status').textContent === 'live');
-  const bar = Number(process.env.BAR ?? 120);
-  await page.locator('#bar-table tbody tr').nth(bar).click();
-  await page.locator('#bar-table tbody tr').nth(bar).scrollIntoViewIfNeeded();
+  const t = await page.evaluate((mark) => {
+    const tl = window.rebarcell.state.timeline;
+    let k = tl.bars.findIndex((b) => b.planned && b.mark === mark);
+    if (k < 0) tl.bars.forEach((b, i) => { if (b.planned) k = i; });
+    const held = [];
+    for (let i = 0; i < tl.t.length; i++) if (tl.barIndex[i] === k && tl.phase[i] === 'held') held.push(tl.t[i]);
+    return held[Math.floor(held.length * 0.6)];
+  }, process.env.BAR ?? '');
+  await page.evaluate((x) => window.rebarcell.playback.seek(x), t);
+  // Show the first failed bars in the table under the summary.
+  await page.locator('#plan-bars tbody tr.failed').first().scrollIntoViewIfNeeded();
   await page.waitForTimeout(500);
   await page.screenshot({ path: out });
   assertConsole(page);

@@ -1,0 +1,305 @@
+// End-to-end flows of planning, plan review, approval and the live build, in Debian's chromium
+// against the real server and the real planner (127.0.0.1, free port, temporary database). Each
+// flow saves a screenshot under build/test-artifacts/, checks that the 3D canvas is not blank and
+// fails on any console error it did not provoke on purpose.
+//
+// Approval and the live build need a plan that verifies. No whole reference cage plans
+// completely yet (helpers' STATUS.md: until "rc1 plans fully"), so these flows use subsets of rc1
+// (tests/fixtures.mjs): stirrups the real planner plans and verifies, pinned where they stand in
+// the whole rc1. When rc1 plans fully, they can use rc1 itself.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import {
+  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, placementOf,
+} from './harness.mjs';
+import { subsetCage, idsOf } from '../fixtures.mjs';
+
+let server, browser, rc1Text, rc1, placement;
+
+test.before(async () => {
+  server = await startServer({ workers: 1 });
+  browser = await launchBrowser();
+  rc1Text = cli('cage', 'generate', 'rc1');
+  rc1 = JSON.parse(rc1Text);
+  ({ placement } = await placementOf(server, rc1Text, 'rc1'));
+});
+
+test.after(async () => {
+  await browser?.close();
+  await server?.stop();
+});
+
+// A subset of rc1 (bars by mark) pinned where those bars stand in the whole rc1, uploaded.
+async function uploadSubset(marks, name) {
+  const cage = subsetCage(rc1, idsOf(rc1, marks), name);
+  cage.X_CellCage = placement;
+  const up = await api(server, 'POST', `/api/v1/cages?name=${name}`, { body: cage });
+  assert.equal(up.status, 201, up.text);
+  return up.json;
+}
+
+// Plans a cage through the API and waits for the job: the plan (GET /plans/{id}).
+async function planThroughApi(cageId, seed = 1) {
+  const job = await api(server, 'POST', `/api/v1/cages/${cageId}/plans`, { body: { seed, threads: 1 } });
+  assert.equal(job.status, 202, job.text);
+  for (;;) {
+    const j = await api(server, 'GET', `/api/v1/jobs/${job.json.id}`);
+    if (j.json.state === 'succeeded') {
+      const plan = await api(server, 'GET', `/api/v1/plans/${j.json.plan_id}`);
+      return { ...plan.json, etag: plan.headers.get('etag') };
+    }
+    assert.ok(['queued', 'running'].includes(j.json.state), `planning job ${j.json.state}: ${j.json.error}`);
+    await new Promise((r) => setTimeout(r, 200));
+  }
+}
+
+async function openCage(page, name) {
+  await page.waitForFunction((n) => [...document.querySelectorAll('#cage-list tbody tr td:first-child')].some((td) => td.textContent === n), name, { timeout: 30000 });
+  await page.locator('#cage-list tbody tr', { has: page.locator('td:first-child', { hasText: new RegExp(`^${name}$`) }) }).click();
+  await page.waitForFunction((n) => window.rebarcell.state.cage?.name === n, name, { timeout: 30000 });
+}
+
+test('plan rc1: live progress to 100 %, ETA, then every failure with its reason; playback; not approvable', { timeout: 480000 }, async () => {
+  const page = await openDashboard(browser, server, server.engineer);
+  await openCage(page, 'rc1');
+  await page.click('#tabs button[data-tab="plan"]');
+  await page.fill('#plan-seed', '1');
+  await page.fill('#plan-threads', '2');
+  // Record what the progress bar and its text show while the job runs (from the event stream).
+  await page.evaluate(() => {
+    window.seen = { values: [], texts: [] };
+    const watch = () => {
+      const v = document.getElementById('job-progress').value;
+      const t = document.getElementById('job-text').textContent;
+      if (window.seen.values[window.seen.values.length - 1] !== v) window.seen.values.push(v);
+      if (window.seen.texts[window.seen.texts.length - 1] !== t) window.seen.texts.push(t);
+    };
+    new MutationObserver(watch).observe(document.getElementById('job-box'), { subtree: true, childList: true, characterData: true, attributes: true });
+    setInterval(watch, 50);
+  });
+  await page.click('#plan-start');
+  await page.waitForFunction(() => /running/.test(document.getElementById('job-text').textContent), null, { timeout: 60000 });
+  // rc1 plans in 10-25 s on an idle 2-core machine; the longest bar (a threaded longitudinal bar
+  // exhausting its budget) bounds it, and a loaded machine takes several times longer.
+  await page.waitForFunction(() => document.getElementById('job-progress').value === 1 && !document.getElementById('plan-box').hidden, null, { timeout: 400000 });
+  const seen = await page.evaluate(() => window.seen);
+  assert.ok(seen.values.some((v) => v > 0 && v < 1), `the progress bar never showed a partial value: ${seen.values}`);
+  assert.ok(seen.texts.some((t) => /of 30 bars planned/.test(t)), `no "N of 30 bars" text: ${seen.texts.join(' | ')}`);
+  assert.ok(seen.texts.some((t) => /seed 1, 2 threads/.test(t)), 'the seed and threads are not shown');
+  assert.ok(seen.texts.some((t) => /about \d+ (s|min) left/.test(t)), `no estimate of the time left: ${seen.texts.join(' | ')}`);
+  // The results are what the server stored, failures included, each with its reason.
+  const planId = await page.evaluate(() => window.rebarcell.state.plan.id);
+  const { json: plan } = await api(server, 'GET', `/api/v1/plans/${planId}`);
+  const r = plan.report;
+  assert.equal(r.bars_total, 30);
+  const summary = await page.locator('#plan-summary').textContent();
+  assert.match(summary, new RegExp(`Success rate${Math.round((100 * r.bars_planned) / 30)} %`));
+  assert.match(summary, new RegExp(`Bars planned${r.bars_planned} / 30`));
+  assert.match(summary, /Cycle time\d/);
+  assert.match(summary, /Ties per hour\d/);
+  assert.equal(await page.locator('#plan-bars tbody tr').count(), 30);
+  const failedRows = await page.locator('#plan-bars tbody tr.failed').evaluateAll((rows) =>
+    rows.map((tr) => ({ bar: Number(tr.dataset.bar), reason: tr.cells[5].textContent })));
+  assert.equal(failedRows.length, r.bars_failed);
+  for (const f of r.failed) {
+    const row = failedRows.find((x) => x.bar === f.bar);
+    assert.ok(row, `failed bar ${f.mark} is not listed`);
+    assert.equal(row.reason, f.reason);
+    assert.ok(row.reason.length > 20, `the reason for ${f.mark} says little: ${row.reason}`);
+  }
+  // Not verified: approval refused up front, with the reason; the server says the same (409).
+  if (!r.verified) {
+    assert.equal(await page.locator('#approve').isDisabled(), true);
+    assert.match(await page.locator('#approval').textContent(), /Cannot be approved: not verified — \d+ of 30 bars did not plan \(first: /);
+    const etag = (await api(server, 'GET', `/api/v1/plans/${planId}`)).headers.get('etag');
+    const again = await api(server, 'POST', `/api/v1/plans/${planId}/approve`, { headers: { 'If-Match': etag } });
+    assert.equal(again.status, 409, again.text);
+    assert.match(again.json.type, /not-verified/);
+  }
+  // Playback: play, the cell moves; jump to a bar; scrub.
+  const firstPlanned = await page.evaluate(() => window.rebarcell.state.timeline.bars.findIndex((b) => b.planned));
+  assert.ok(firstPlanned >= 0, 'no bar of rc1 planned');
+  await page.selectOption('#play-speed', '64');
+  await page.click('#play');
+  await page.waitForFunction(() => window.rebarcell.playback.t > 5, null, { timeout: 30000 });
+  await page.click('#play');  // pause
+  assert.equal(await page.evaluate(() => window.rebarcell.playback.playing), false);
+  const lastPlanned = await page.evaluate(() => { const b = window.rebarcell.state.timeline.bars; let k = -1; b.forEach((x, i) => { if (x.planned) k = i; }); return k; });
+  await page.selectOption('#play-bar', String(lastPlanned));
+  assert.equal(await page.evaluate(() => window.rebarcell.playback.current), lastPlanned);
+  assert.equal(await page.locator('#plan-bars tbody tr.current').getAttribute('data-index'), String(lastPlanned));
+  // Bars installed before it are in place, the ones after it not yet.
+  const vis = await page.evaluate((k) => {
+    const { view, state } = window.rebarcell;
+    return state.timeline.bars.map((b, i) => ({ i, planned: b.planned, hidden: !!view.bars.get(b.bar).hidden, status: view.bars.get(b.bar).status }));
+  }, lastPlanned);
+  for (const v of vis) {
+    if (!v.planned) assert.equal(v.status, 'failed');
+    else if (v.i < lastPlanned) assert.equal(v.hidden, false, `bar ${v.i} should be in place`);
+    else if (v.i > lastPlanned) assert.equal(v.hidden, true, `bar ${v.i} should not be there yet`);
+  }
+  // Scrub into the carry of that bar: the bar moves with the grippers.
+  const tCarry = await page.evaluate((k) => {
+    const tl = window.rebarcell.state.timeline;
+    for (let i = 0; i < tl.t.length; i++) if (tl.barIndex[i] === k && tl.phase[i] === 'held') return tl.t[i + 5] ?? tl.t[i];
+    return null;
+  }, lastPlanned);
+  await page.evaluate((t) => window.rebarcell.playback.seek(t), tCarry);
+  const moving = await page.evaluate(() => window.rebarcell.view.movingBar());
+  const barId = await page.evaluate((k) => window.rebarcell.state.timeline.bars[k].bar, lastPlanned);
+  assert.deepEqual(moving, { bar: barId, phase: 'held' });
+  await page.waitForTimeout(200);
+  const lit = await screenshotAndCheckCanvas(page, 'e2e-plan-rc1');
+  assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
+  assertConsole(page);
+  await page.context().close();
+});
+
+// Posts cell events for an execution with the cell token (what rebarcell-cell does).
+async function postEvents(execution, events) {
+  const res = await api(server, 'POST', `/api/v1/executions/${execution}/events`, { token: server.cell, body: { events } });
+  assert.equal(res.status, 200, res.text);
+  return res.json;
+}
+
+const barColour = (page, id) => page.evaluate((bar) => {
+  const b = window.rebarcell.view.bars.get(bar);
+  const c = b.mesh.geometry.attributes.color;
+  return { status: b.status, rgb: [c.getX(b.start), c.getY(b.start), c.getZ(b.start)].map((v) => Math.round(v * 255)) };
+}, id);
+
+test('live build: a simulated cell posts events, the bars change colour, a fault pauses it, the stream catches up, replan the rest', async (t) => {
+  const cage = await uploadSubset(['D-2', 'D-3'], 'rc1-D-2-D-3');
+  const plan = await planThroughApi(cage.id);
+  assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
+  const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
+  assert.equal(approved.status, 200, approved.text);
+  // The cell PC: pull the approved program, start an execution. The server makes the programs
+  // at approval; a server that does not yet (GET /program answers 501) cannot run this flow.
+  const program = await api(server, 'GET', `/api/v1/plans/${plan.id}/program?format=json`);
+  if (program.status === 501) {
+    t.skip(`the server makes no program at approval yet (GET /plans/${plan.id}/program: 501)`);
+    return;
+  }
+  const next = await api(server, 'GET', `/api/v1/cells/${server.cellName}/next-program?wait=10&format=json`, { token: server.cell });
+  assert.equal(next.status, 200, `no program for the cell after approval: ${next.status} ${next.text}`);
+  assert.equal(next.json.plan_id, plan.id);
+  const ex = await api(server, 'POST', '/api/v1/executions', { token: server.cell, body: { program_id: next.json.program_id } });
+  assert.equal(ex.status, 201, ex.text);
+  const execution = ex.json.id;
+  const [d2, d3] = idsOf(rc1, ['D-2', 'D-3']);
+
+  const page = await openDashboard(browser, server, server.engineer);
+  await openCage(page, 'rc1-D-2-D-3');
+  await page.click('#tabs button[data-tab="live"]');
+  await page.waitForFunction(() => document.getElementById('stream-status').textContent === 'live');
+  const groupColour = await barColour(page, d2);
+  let seq = 0;
+  const ev = (kind, extra = {}) => ({ cell_seq: ++seq, kind, ...extra });
+  await postEvents(execution, [ev('program_accepted'), ev('bar_requested', { bar: d2 }), ev('bar_picked', { bar: d2 })]);
+  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'picked', d2, { timeout: 15000 });
+  const picked = await barColour(page, d2);
+  assert.notDeepEqual(picked.rgb, groupColour.rgb, 'a picked bar looks as before');
+  assert.match(await page.locator(`#bar-table tbody tr[data-bar="${d2}"]`).textContent(), /picked/);
+  assert.match(await page.locator('#build-text').textContent(), /now: D-2 picked/);
+  await screenshotAndCheckCanvas(page, 'e2e-live-picked');
+  await postEvents(execution, [ev('bar_placed', { bar: d2 })]);
+  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'placed', d2, { timeout: 15000 });
+  const placed = await barColour(page, d2);
+  assert.notDeepEqual(placed.rgb, picked.rgb, 'a placed bar looks like a picked one');
+  await postEvents(execution, [ev('bar_done', { bar: d2 })]);
+  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'tied', d2, { timeout: 15000 });
+  const tied = await barColour(page, d2);
+  assert.notDeepEqual(tied.rgb, placed.rgb, 'a tied bar looks like a placed one');
+  assert.equal(await page.locator('#build-progress').evaluate((p) => p.value), 0.5);
+  assert.match(await page.locator('#build-text').textContent(), /1 of 2 bars tied/);
+  // The stream drops; the cell goes on meanwhile; the view catches up from the last seq.
+  await page.evaluate(() => window.rebarcell.state.stream.drop());
+  await page.waitForFunction(() => document.getElementById('stream-status').textContent !== 'live');
+  const whileAway = await postEvents(execution, [ev('bar_requested', { bar: d3 }), ev('bar_picked', { bar: d3 }), ev('bar_placed', { bar: d3 })]);
+  await page.waitForFunction((s) => window.rebarcell.state.stream.lastSeq >= s, whileAway.last_event_seq, { timeout: 30000 });
+  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'placed', d3, { timeout: 15000 });
+  const logged = await page.evaluate(() => [...document.querySelectorAll('#event-log li')].map((li) => Number(li.dataset.seq)));
+  assert.equal(new Set(logged).size, logged.length, 'an event was shown twice');
+  // A fault: the bar is found displaced; the execution pauses; the banner says what and where.
+  await postEvents(execution, [ev('fault', { bar: d3, message: 'bar displaced by 14 mm' })]);
+  await page.waitForFunction(() => !document.getElementById('fault-banner').hidden, null, { timeout: 15000 });
+  const banner = await page.locator('#fault-banner').textContent();
+  assert.match(banner, /FAULT/);
+  assert.match(banner, /paused: fault at bar D-3: bar displaced by 14 mm/);
+  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'failed', d3);
+  assert.ok(await page.locator('#event-log li.fault').count() >= 1, 'the fault is not marked in the event log');
+  const lit = await screenshotAndCheckCanvas(page, 'e2e-live-fault');
+  assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
+  // Replan the rest: a new plan for D-3 only, flagged for a person; approved like any plan.
+  assert.equal(await page.locator('#replan').isVisible(), true);
+  const openapi = (await api(server, 'GET', '/api/v1/openapi.json')).json;
+  if (!openapi.paths['/api/v1/executions/{execution}/replan']) {
+    assertConsole(page);
+    await page.context().close();
+    t.skip('the server has no POST /executions/{id}/replan yet: the colours, the fault and the catch-up were checked, not the replan');
+    return;
+  }
+  await page.click('#replan');
+  await page.waitForFunction(() => /Replanning the rest of execution/.test(document.getElementById('replan-result').textContent), null, { timeout: 15000 });
+  await page.click('#tabs button[data-tab="plan"]');
+  await page.waitForFunction((id) => window.rebarcell.state.plan && window.rebarcell.state.plan.id !== id, plan.id, { timeout: 90000 });
+  const replan = await page.evaluate(() => window.rebarcell.state.plan);
+  assert.deepEqual(replan.document.bars.map((b) => b.bar_id), [d3]);
+  assert.match(await page.locator('#plan-title').textContent(), /take D-3 \(failed: fault: bar displaced by 14 mm\) out of the cell/);
+  const shot = await screenshotAndCheckCanvas(page, 'e2e-live-replan');
+  assert.ok(shot > 100, `the 3D canvas looks blank (${shot})`);
+  assertConsole(page);
+  await page.context().close();
+});
+
+test('approve: a stale ETag fails and says who approved it meanwhile; the current one succeeds; approved is immutable', async () => {
+  // Two small cages the real planner plans and verifies (rc1's stirrups D-2 and D-3).
+  const a = await uploadSubset(['D-2'], 'rc1-D-2');
+  const b = await uploadSubset(['D-3'], 'rc1-D-3');
+  const planA = await planThroughApi(a.id);
+  const planB = await planThroughApi(b.id);
+  assert.equal(planA.report.verified, true, JSON.stringify(planA.report.failed));
+  assert.equal(planB.report.verified, true, JSON.stringify(planB.report.failed));
+  const page = await openDashboard(browser, server, server.engineer);
+  await page.click('#tabs button[data-tab="plan"]');
+  // Cage A: the page holds plan A's ETag; meanwhile another engineer (Erika) approves plan A.
+  await openCage(page, 'rc1-D-2');
+  await page.waitForFunction((id) => window.rebarcell.state.plan?.id === id, planA.id);
+  assert.equal(await page.evaluate(() => window.rebarcell.state.planEtag), planA.etag);
+  assert.equal(await page.locator('#approve').isEnabled(), true);
+  assert.match(await page.locator('#plan-title').textContent(), /verified/);
+  // The page would hear of Erika's approval from the stream at once and disable its button; the
+  // race is that she approves between this page's last event and the click: hold the stream back.
+  await page.evaluate(() => window.rebarcell.state.stream.close());
+  const byErika = await api(server, 'POST', `/api/v1/plans/${planA.id}/approve`, { token: server.engineer2, headers: { 'If-Match': planA.etag } });
+  assert.equal(byErika.status, 200, byErika.text);
+  await page.click('#approve');
+  await page.waitForFunction(() => document.getElementById('approval').classList.contains('refused'));
+  const refusal = await page.locator('#approval').textContent();
+  assert.match(refusal, /Not approved by you: token\/\d+ \(Erika\) approved this plan at \d{4}-\d\d-\d\dT/);
+  assert.match(refusal, new RegExp(`your ETag ${planA.etag.replace(/[.*+?^${}()|[\]\\]/g, '\\$&')}, now "`));
+  // The page reloaded the plan: approved, immutable, no approve button to press.
+  await page.waitForFunction(() => window.rebarcell.state.plan?.approval);
+  assert.match(await page.locator('#plan-title').textContent(), /approved · immutable/);
+  assert.equal(await page.locator('#approve').isDisabled(), true);
+  await screenshotAndCheckCanvas(page, 'e2e-approve-stale');
+  // Cage B with the current ETag: approved.
+  await openCage(page, 'rc1-D-3');
+  await page.waitForFunction((id) => window.rebarcell.state.plan?.id === id, planB.id);
+  await page.click('#approve');
+  await page.waitForFunction(() => document.getElementById('approval').classList.contains('approved'), null, { timeout: 30000 });
+  assert.match(await page.locator('#approval').textContent(), /Approved by token\/\d+ at .* immutable/);
+  assert.match(await page.locator('#plan-title').textContent(), /approved · immutable/);
+  assert.equal(await page.locator('#approve').isDisabled(), true);
+  const stored = await api(server, 'GET', `/api/v1/plans/${planB.id}`);
+  assert.ok(stored.json.approval, 'the server has no approval');
+  assert.notEqual(stored.headers.get('etag'), planB.etag, 'the ETag did not change with the approval');
+  // The bars of the approved plan are approved in the twin.
+  await page.waitForFunction(() => (window.rebarcell.state.twin?.bars || []).every((x) => x.state === 'approved'));
+  const lit = await screenshotAndCheckCanvas(page, 'e2e-approve-current');
+  assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
+  // Chromium logs the 412 of the stale approval.
+  assertConsole(page, [/status of 412/]);
+  await page.context().close();
+});
