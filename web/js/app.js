@@ -372,7 +372,10 @@ function renderJob() {
   const params = j.params || {};
   const state_ = j.state === 'loaded' ? 'succeeded' : j.state;
   let text = `Planning job ${j.id} (seed ${params.seed ?? '?'}, ${params.threads ?? '?'} threads): ${state_}`;
-  if (total) text += ` — ${finished ? total : done} of ${total} bars planned (${Math.round((100 * (finished ? total : done)) / total)} %)`;
+  // done counts bars the planner finished with, planned or failed; the plan says which.
+  if (total) text += ` — ${finished ? total : done} of ${total} bars done (${Math.round((100 * (finished ? total : done)) / total)} %)`;
+  const rep = state.plan && state.plan.job_id === j.id ? state.plan.report : null;
+  if (rep) text += `: ${rep.bars_planned} planned, ${rep.bars_failed} failed${rep.bars_failed ? ' (below, with the reasons)' : ''}`;
   const eta = j.state === 'running' ? etaSeconds(done, total) : null;
   if (eta !== null) text += `, about ${eta < 90 ? `${Math.round(eta)} s` : `${Math.round(eta / 60)} min`} left`;
   if (j.state === 'running' && p.note) text += ` · last: ${p.note}`;

@@ -90,15 +90,27 @@ export class CellView {
     canvas.addEventListener('click', (e) => this.pick(e));
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
+    // Renders on demand: only a frame after something changed (swiftshader WebGL on a shared
+    // machine would otherwise spend a core redrawing a still picture).
+    this.dirty = true;
+    this.controls.addEventListener('change', () => this.invalidate());
     const loop = () => {
       this.controls.update();
-      this.renderer.render(this.scene, this.camera);
+      if (this.dirty) {
+        this.dirty = false;
+        this.renderer.render(this.scene, this.camera);
+        this.frames = (this.frames ?? 0) + 1;
+      }
       requestAnimationFrame(loop);
     };
     requestAnimationFrame(loop);
   }
 
+  // Asks for a new frame (every method that changes the scene calls it).
+  invalidate() { this.dirty = true; }
+
   resize() {
+    this.invalidate();
     const w = this.canvas.clientWidth || 800, h = this.canvas.clientHeight || 600;
     this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
@@ -107,6 +119,7 @@ export class CellView {
 
   // Static cell: table, fixture supports, rails, and the three robots (gantry + arm + tool).
   setCell(cell) {
+    this.invalidate();
     this.cellGroup.clear();
     this.robots = [];
     this.prepared = prepareCell(cell);
@@ -151,6 +164,7 @@ export class CellView {
 
   // Poses the robots from a 27-vector (CellModel joint order); null = home.
   setState(q27) {
+    this.invalidate();
     if (!this.prepared) return;
     const q = q27 ?? homeOf(this.prepared.cell);
     this.robots.forEach((robot, r) => {
@@ -164,6 +178,7 @@ export class CellView {
   // The cage from the geometry endpoint: {placement: pose, bars: [{id, mark, group,
   // diameter_m, centerline_m: [[x,y,z],...] (cage frame)}], supports: [...]}.
   setCage(geometry) {
+    this.invalidate();
     this.cageGroup.clear();
     this.heldGroup.clear();
     this.movingMeshes.clear();
@@ -220,6 +235,7 @@ export class CellView {
 
   // Colour of one bar: its status colour, else its group colour; selection brightens it.
   paintBar(id) {
+    this.invalidate();
     const b = this.bars.get(id);
     if (!b) return;
     const statusColor = b.status && STATUS_COLORS[b.status] ? new THREE.Color(STATUS_COLORS[b.status]) : null;
@@ -240,6 +256,7 @@ export class CellView {
   // During playback bars not yet installed are hidden: their vertices collapse onto one point
   // (no pixels, not pickable) and come back from the saved positions when shown.
   setBarVisible(id, visible) {
+    this.invalidate();
     const b = this.bars.get(id);
     if (!b || b.hidden === !visible) return;
     b.hidden = !visible;
@@ -258,6 +275,7 @@ export class CellView {
   // Selects bar `id`: brightened, and outlined by a thicker translucent tube so that a thin bar
   // stands out in a dense cage.
   select(id) {
+    this.invalidate();
     const before = this.selected;
     this.selected = id;
     if (before !== undefined) this.paintBar(before);
@@ -280,6 +298,7 @@ export class CellView {
   // X_CellBar * X_placed^-1 * X_CellCage * p_Cage. One mesh per bar, built once, moved by matrix.
   // `phase`: 'fixture' or 'held' (colour). null: no moving bar.
   setMovingBar(barId, X_CellBar, X_placed, phase) {
+    this.invalidate();
     for (const m of this.heldGroup.children) m.visible = false;
     if (barId === null || barId === undefined || !X_CellBar || !X_placed || !this.geometry) return;
     let mesh = this.movingMeshes.get(barId);
@@ -312,6 +331,7 @@ export class CellView {
   // Tie markers for playback: [{tie, t, robot (1-based), q (27)}], each drawn as a small sphere
   // where the tying robot's TCP is at its dwell (forward kinematics of the plan's joints).
   setTieMarkers(ties) {
+    this.invalidate();
     if (this.tieMesh) { this.scene.remove(this.tieMesh); this.tieMesh.geometry.dispose(); this.tieMesh = null; }
     this.tieTimes = [];
     if (!ties.length || !this.prepared) return;
@@ -335,6 +355,7 @@ export class CellView {
 
   // Shows the ties made by time t (seconds on the playback axis). Returns how many.
   showTiesUntil(t) {
+    this.invalidate();
     if (!this.tieMesh) return 0;
     let k = 0;
     while (k < this.tieTimes.length && this.tieTimes[k] <= t) k++;
@@ -344,6 +365,7 @@ export class CellView {
 
   // Removes the cage (signed out, or before another cage loads).
   clearCage() {
+    this.invalidate();
     this.cageGroup.clear();
     this.selectionGroup.clear();
     this.heldGroup.clear();
@@ -360,6 +382,7 @@ export class CellView {
   // `what`: 'cage' (default; the cell when there is no cage) or 'work' (the cage and the robots
   // and fixture around it: for playback).
   fitToView(what = 'cage') {
+    this.invalidate();
     const target = this.cageGroup.children.length ? this.cageGroup : this.cellGroup;
     const box = new THREE.Box3().setFromObject(target);
     if (what === 'work' && this.prepared) {

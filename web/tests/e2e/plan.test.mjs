@@ -84,7 +84,7 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
   await page.waitForFunction(() => document.getElementById('job-progress').value === 1 && !document.getElementById('plan-box').hidden, null, { timeout: 400000 });
   const seen = await page.evaluate(() => window.seen);
   assert.ok(seen.values.some((v) => v > 0 && v < 1), `the progress bar never showed a partial value: ${seen.values}`);
-  assert.ok(seen.texts.some((t) => /of 30 bars planned/.test(t)), `no "N of 30 bars" text: ${seen.texts.join(' | ')}`);
+  assert.ok(seen.texts.some((t) => /\d+ of 30 bars done \(\d+ %\)/.test(t)), `no "N of 30 bars" text: ${seen.texts.join(' | ')}`);
   assert.ok(seen.texts.some((t) => /seed 1, 2 threads/.test(t)), 'the seed and threads are not shown');
   assert.ok(seen.texts.some((t) => /about \d+ (s|min) left/.test(t)), `no estimate of the time left: ${seen.texts.join(' | ')}`);
   // The results are what the server stored, failures included, each with its reason.
@@ -92,6 +92,7 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
   const { json: plan } = await api(server, 'GET', `/api/v1/plans/${planId}`);
   const r = plan.report;
   assert.equal(r.bars_total, 30);
+  assert.match(await page.locator('#job-text').textContent(), new RegExp(`30 of 30 bars done \\(100 %\\): ${r.bars_planned} planned, ${r.bars_failed} failed`));
   const summary = await page.locator('#plan-summary').textContent();
   assert.match(summary, new RegExp(`Success rate${Math.round((100 * r.bars_planned) / 30)} %`));
   assert.match(summary, new RegExp(`Bars planned${r.bars_planned} / 30`));
