@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -89,7 +90,27 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
                 "`rebarcell sequence` first";
     return out;
   }
-  const std::vector<model::RebarId>& order = scene.cage.supplementary->installation_order;
+  const std::vector<model::RebarId>& full_order = scene.cage.supplementary->installation_order;
+  std::vector<model::RebarId> order;
+  if (params.only_bars) {
+    std::set<std::int64_t> wanted;
+    for (model::RebarId id : *params.only_bars) {
+      if (std::find(full_order.begin(), full_order.end(), id) == full_order.end()) {
+        out.error = "only_bars: bar #" + std::to_string(id.value()) +
+                    " is not in the installation order of cage '" + scene.cage.name + "'";
+        return out;
+      }
+      if (!wanted.insert(id.value()).second) {
+        out.error = "only_bars: bar #" + std::to_string(id.value()) + " is listed twice";
+        return out;
+      }
+    }
+    for (model::RebarId id : full_order) {
+      if (wanted.count(id.value())) order.push_back(id);
+    }
+  } else {
+    order = full_order;
+  }
   const std::size_t n = order.size();
   out.bars.resize(n);
   int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());

@@ -29,6 +29,14 @@ struct CagePlanParams {
   int attempts_per_bar = 3;  // seeds tried per bar before it is reported failed
   PlannerParams planner;
   TimingParams timing;
+  // Plan only these bars (ids; any order, each once, each in the installation order): for
+  // replanning the rest of a cage after a fault, or one bar again. Every bar before a planned
+  // bar in the installation order stands in its scene, whether it is in the subset or not (it
+  // is installed already, as always); bars not in the subset are neither planned nor reported.
+  // The plan and report cover exactly the subset, in installation order (bars_total = its
+  // size). A bar's plan does not depend on which other bars are planned with it (its seeds
+  // derive from the plan seed and its id only). nullopt: every bar of the order.
+  std::optional<std::vector<model::RebarId>> only_bars;
 };
 
 // The seed of attempt `attempt` (0-based) of a bar: attempt 0 uses the plan seed itself (so
@@ -82,7 +90,9 @@ struct CagePlan {
 // total, and the bar just finished.
 using CageProgressFn = std::function<void(std::size_t done, std::size_t total, const BarResult& bar)>;
 
-// Plans every bar of scene.cage's installation order. Thread-safe with respect to `scene`
+// Plans every bar of scene.cage's installation order (or the subset params.only_bars).
+// An id of only_bars that is not in the installation order, or listed twice, makes the whole
+// request an error (CagePlan::error says which), nothing planned. Thread-safe with respect to `scene`
 // (shared read-only); `progress` is never called concurrently with itself.
 CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, const StopToken& stop = {},
                   const CageProgressFn& progress = {});

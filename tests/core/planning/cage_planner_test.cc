@@ -103,6 +103,66 @@ TEST(CagePlannerTest, SamePlanOnOneAndTwoThreadsWithConsistentReport) {
   EXPECT_TRUE(one.bars[0].planned()) << one.bars[0].FailureReason();
 }
 
+model::RebarId IdOf(const model::Cage& cage, const std::string& mark) {
+  for (const model::Rebar& b : cage.bars) {
+    if (b.label() == mark) return b.id;
+  }
+  ADD_FAILURE() << "no bar " << mark;
+  return model::RebarId{};
+}
+
+// Replanning after a fault: a subset of the bars, the others before them in the order standing
+// in their scenes. Each bar of the subset gets the plan it gets in the whole cage.
+TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage) {
+  const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  CagePlanParams params;
+  params.attempts_per_bar = 1;
+  params.threads = 2;
+  const CagePlan whole = PlanCage(scene, params);
+  ASSERT_EQ(whole.bars.size(), 3u);
+  // Listed out of order: the plan is still in installation order.
+  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "A-1"), IdOf(scene.cage, "B-52")};
+  std::size_t calls = 0;
+  const CagePlan part = PlanCage(scene, params, {}, [&](std::size_t, std::size_t total, const BarResult&) {
+    ++calls;
+    EXPECT_EQ(total, 2u);
+  });
+  ASSERT_TRUE(part.error.empty()) << part.error;
+  EXPECT_EQ(calls, 2u);
+  ASSERT_EQ(part.bars.size(), 2u);
+  EXPECT_EQ(part.bars[0].label, "B-52");
+  EXPECT_EQ(part.bars[1].label, "A-1");
+  EXPECT_EQ(part.report.bars_total, 2);
+  EXPECT_EQ(part.report.bars_planned + part.report.bars_failed, 2);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const BarResult& w = whole.bars[i + 1];
+    const BarResult& p = part.bars[i];
+    EXPECT_EQ(p.bar, w.bar);
+    EXPECT_EQ(p.planned(), w.planned()) << p.label;
+    EXPECT_EQ(SerializePlan(p.plan), SerializePlan(w.plan)) << p.label;
+  }
+}
+
+TEST(CagePlannerTest, ASubsetWithAnUnknownOrRepeatedBarIsAClearError) {
+  const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52"}));
+  CagePlanParams params;
+  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "B-66"), model::RebarId{987654}};
+  CagePlan p = PlanCage(scene, params);
+  EXPECT_NE(p.error.find("bar #987654 is not in the installation order"), std::string::npos) << p.error;
+  EXPECT_TRUE(p.bars.empty());
+  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "B-66"), IdOf(scene.cage, "B-66")};
+  p = PlanCage(scene, params);
+  EXPECT_NE(p.error.find("listed twice"), std::string::npos) << p.error;
+  EXPECT_TRUE(p.bars.empty());
+  // An empty subset plans nothing (and so is not a verified cage).
+  params.only_bars = std::vector<model::RebarId>{};
+  p = PlanCage(scene, params);
+  EXPECT_TRUE(p.error.empty()) << p.error;
+  EXPECT_TRUE(p.bars.empty());
+  EXPECT_EQ(p.report.bars_total, 0);
+  EXPECT_FALSE(p.report.verified);
+}
+
 TEST(CagePlannerTest, ACageWithoutAnOrderIsAClearError) {
   model::Cage cage = PartOfRc6({"B-66"});
   cage.supplementary.reset();
