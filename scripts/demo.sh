@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
-# ./run demo [rcN]: the whole path on one machine (docs/cell-simulator.md, "The demo").
+# ./run demo [mini|rc1..rc6]: the whole path on one machine (docs/cell-simulator.md, "The demo").
 #   rebarcell-server on 127.0.0.1:8080 (embedded SQLite under ./var/), demo tokens (printed),
-#   the reference cage (rc1 by default; `./run demo rc6` for the big one) uploaded, planned by the
-#   real planner, approved when the plan verifies, and rebarcell-cell building it; the dashboard
-#   shows it bar by bar. Ctrl-C stops everything.
+#   a generated cage (`mini`, the 7-bar mat that plans completely, by default; `./run demo rc1`,
+#   `./run demo rc6` for the reference cages) uploaded, planned by the real planner, approved when
+#   the plan verifies, and rebarcell-cell building it; the dashboard shows it bar by bar. Ctrl-C
+#   stops everything.
 # When the plan does not verify completely, the demo says so (which bars failed and why, from the
 # plan's report), does not approve it and does not start the cell; the cage and the plan are in
 # the dashboard all the same.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${REBARCELL_BUILD_DIR:-build}
-CAGE=${1:-rc1}
+CAGE=${1:-mini}
 PORT=${REBARCELL_DEMO_PORT:-8080}
 SCALE=${REBARCELL_DEMO_TIME_SCALE:-20}
 BIN=$BUILD/bin
@@ -19,7 +20,7 @@ OUT=$BUILD/demo
 say() { printf 'demo: %s\n' "$*"; }
 die() { printf 'demo: %s\n' "$*" >&2; exit 1; }
 
-case $CAGE in rc[1-6]) ;; *) die "usage: ./run demo [rc1..rc6] (got '$CAGE')" ;; esac
+case $CAGE in mini | rc[1-6]) ;; *) die "usage: ./run demo [mini|rc1..rc6] (got '$CAGE')" ;; esac
 for b in rebarcell rebarcell-server rebarcell-cell; do [[ -x $BIN/$b ]] || die "$BIN/$b is not built (./run build)"; done
 command -v jq > /dev/null || die "jq is missing (./run setup installs it)"
 command -v curl > /dev/null || die "curl is missing (./run setup installs it)"
@@ -57,7 +58,7 @@ api() { curl -fsS -H "Authorization: Bearer $ENGINEER" "$@"; }
 CAGE_ID=$(api -X POST -H "Content-Type: application/json" --data-binary "@$OUT/$CAGE.json" \
   "$BASE/api/v1/cages?name=$CAGE" | jq -r .id)
 say "uploaded $CAGE as cage $CAGE_ID"
-JOB=$(api -X POST -H "Content-Type: application/json" --data '{"seed":1}' "$BASE/api/v1/cages/$CAGE_ID/plans" | jq -r .id)
+JOB=$(api -X POST -H "Content-Type: application/json" --data '{"seed":1,"threads":2}' "$BASE/api/v1/cages/$CAGE_ID/plans" | jq -r .id)
 say "planning $CAGE (job $JOB, the real planner and verifier; progress below)"
 last=""
 while :; do

@@ -4,9 +4,8 @@
 // exactly once (cell_seq 1..N, no gap, no duplicate), also when the cell's connection drops and
 // the cell crashes in the middle, and when the server is killed with kill -9 during the build.
 //
-// The cage: tests/cell/data/mini.json, 3 bars of rc4 with 2 ties (tests/cell/data/README.md),
-// because no reference cage plans completely yet (rc1: 19 of 30 bars); switch to rc1 once it
-// does.
+// The cage: the generated cage `mini` (a 7-bar mat, 11 ties; `rebarcell cage generate mini`),
+// which plans completely and verifies, because no reference cage does yet (/work/helpers/STATUS.md).
 #include <algorithm>
 #include <numeric>
 
@@ -20,8 +19,6 @@ namespace {
 
 using namespace testing;
 
-const std::string kCage = kSource + "/tests/cell/data/mini.json";
-
 class CellEndToEnd : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -30,8 +27,11 @@ class CellEndToEnd : public ::testing::Test {
     engineer_ = CreateToken(dir_, db_, "engineer");
     viewer_ = CreateToken(dir_, db_, "viewer");
     cell_token_ = CreateToken(dir_, db_, "cell", "cell-1");
+    std::string out;
+    ASSERT_EQ(RunCommand({kBin + "rebarcell", "cage", "generate", "mini", "-o", dir_.File("mini.json")}, out, dir_.File("gen.log")), 0)
+        << out;
     server_.emplace(dir_, db_, FreePort());
-    plan_ = PlanAndApprove(server_->port(), engineer_, kCage, db_);
+    plan_ = PlanAndApprove(server_->port(), engineer_, dir_.File("mini.json"), db_);
     ASSERT_GT(plan_.plan_id, 0);
     // The approved program, as the engineer sees it: its timeline gives the fault times.
     auto p = Http(server_->port(), "GET", "/api/v1/plans/" + std::to_string(plan_.plan_id) + "/program?format=json", engineer_);
@@ -118,7 +118,7 @@ TEST_F(CellEndToEnd, DisconnectAndCrashInTheMiddleGiveTheSameEndStateAndNoDuplic
 }
 
 TEST_F(CellEndToEnd, ServerKilledDuringTheBuildAndRestartedTheCellResendsAndTheTwinIsConsistent) {
-  Process cell(CellArgs(20.0), dir_.File("cell.log"));
+  Process cell(CellArgs(40.0), dir_.File("cell.log"));
   // Wait until the build is under way (some bar picked), then kill -9 the server.
   bool started = false;
   for (int i = 0; i < 1000 && !started; ++i) {

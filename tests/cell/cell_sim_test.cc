@@ -1,7 +1,7 @@
 // The cell simulator's parts without a server: the timeline of a real program (planned by
-// `rebarcell plan` and exported by `rebarcell export --format program` from the small cage
-// tests/cell/data/mini.json, 3 bars of rc4 with 2 ties), its faults, the rebuilt program bytes,
-// the journal and the durable file.
+// `rebarcell plan` and exported by `rebarcell export --format program` from the generated cage
+// `mini`, a 7-bar mat with 11 ties that plans completely), its faults, the rebuilt program
+// bytes, the journal and the durable file.
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
@@ -22,20 +22,22 @@ using namespace testing;
 class CellSim : public ::testing::Test {
  protected:
   // The program is cached in build/test-artifacts/cell/ (ctest runs every test in its own
-  // process): it is made again when the cage file or build/bin/rebarcell is newer.
+  // process): it is made again when build/bin/rebarcell (the generator, planner and exporter) is
+  // newer.
   static void SetUpTestSuite() {
     dir_ = new TempDir();
-    const std::string cage = kSource + "/tests/cell/data/mini.json";
     const std::filesystem::path cache = std::filesystem::path(REBARCELL_BINARY_DIR) / "test-artifacts" / "cell";
     const std::filesystem::path cached = cache / "mini-program.json";
     std::error_code ec;
     const bool fresh = std::filesystem::exists(cached) &&
-                       std::filesystem::last_write_time(cached) > std::filesystem::last_write_time(cage) &&
                        std::filesystem::last_write_time(cached) > std::filesystem::last_write_time(kBin + "rebarcell");
     if (!fresh) {
       std::string out;
+      const std::string cage = dir_->File("mini.json");
       const std::string plan = dir_->File("plan.json");
-      int rc = RunCommand({kBin + "rebarcell", "plan", cage, "--seed", "1", "--threads", "1", "-o", plan}, out, dir_->File("plan.log"));
+      int rc = RunCommand({kBin + "rebarcell", "cage", "generate", "mini", "-o", cage}, out, dir_->File("gen.log"));
+      ASSERT_EQ(rc, 0) << out;
+      rc = RunCommand({kBin + "rebarcell", "plan", cage, "--seed", "1", "--threads", "2", "-o", plan}, out, dir_->File("plan.log"));
       ASSERT_EQ(rc, 0) << out;
       rc = RunCommand({kBin + "rebarcell", "export", plan, "--format", "program", "-o", dir_->File("export")}, out,
                       dir_->File("export.log"));

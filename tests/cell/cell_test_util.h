@@ -229,7 +229,7 @@ inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engine
   }
   const json cage = json::parse(up.body);
   out.cage_id = cage["id"].get<std::int64_t>();
-  auto job = Http(port, "POST", "/api/v1/cages/" + std::to_string(out.cage_id) + "/plans", engineer, R"({"seed":1})");
+  auto job = Http(port, "POST", "/api/v1/cages/" + std::to_string(out.cage_id) + "/plans", engineer, R"({"seed":1,"threads":2})");
   if (job.status != 202) {
     ADD_FAILURE() << "plan: " << job.status << " " << job.body;
     return out;

@@ -336,17 +336,17 @@ class Runner {
           j_.pending.size());
       std::_Exit(kExitCrashed);
     }
-    if (o_.disconnect_at_s && !j_.disconnect_done && sim_now >= *o_.disconnect_at_s) {
+    // The connection drops at the first moment from --disconnect-at-s on when events wait, so
+    // that a batch is in flight.
+    if (o_.disconnect_at_s && !j_.disconnect_done && sim_now >= *o_.disconnect_at_s && !j_.pending.empty()) {
       j_.disconnect_done = true;
       Save();
       std::size_t in_flight = 0;
-      if (!j_.pending.empty()) {
-        const std::string body = BatchBody(in_flight);
-        http_.SendAndDrop("POST", EventsTarget(), body);
-      }
-      http_.Close();
+      const std::string body = BatchBody(in_flight);
+      const bool answered = http_.SendAndDrop("POST", EventsTarget(), body);
+      if (!answered) in_flight = 0;
       link_down_until_ = Clock::now() + Ms(o_.disconnect_for_s);
-      Log("[t=%8.2f s] connection dropped (--disconnect-at-s %.2f) with %zu events in flight, unanswered; link down for %.1f s",
+      Log("[t=%8.2f s] connection dropped (--disconnect-at-s %.2f) with %zu events in flight, their answer lost; link down for %.1f s",
           sim_now, *o_.disconnect_at_s, in_flight, o_.disconnect_for_s);
     }
   }

@@ -7,7 +7,6 @@
 #include <boost/beast/http.hpp>
 #include <cctype>
 #include <charconv>
-#include <thread>
 
 namespace rebarcell::cell {
 
@@ -150,15 +149,11 @@ HttpResponse HttpClient::Send(std::string_view method, const std::string& target
 }
 
 bool HttpClient::SendAndDrop(std::string_view method, const std::string& target, const std::string& body) {
-  if (!impl_->Connect(std::chrono::milliseconds(5000)).empty()) return false;
-  auto req = impl_->Make(method, target, body, {});
-  beast::error_code ec;
-  impl_->stream->expires_after(std::chrono::seconds(5));
-  http::write(*impl_->stream, req, ec);
-  // Give the server a moment to read (and apply) the request, then go away unanswered.
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  // The answer is read and thrown away: to the caller it is lost, as if the connection had
+  // dropped on its way back, while the server certainly has the request.
+  const HttpResponse r = Send(method, target, body, std::chrono::seconds(15));
   impl_->Close();
-  return !ec;
+  return r.status != 0;
 }
 
 }  // namespace rebarcell::cell

@@ -50,8 +50,8 @@ class HttpClient {
                     std::chrono::milliseconds timeout,
                     const std::map<std::string, std::string>& headers = {});
 
-  // Fault injection: writes the request completely, then closes the connection without reading
-  // the response (the server may well have applied it). Returns false if the write failed.
+  // Fault injection: sends the request and closes the connection, throwing the answer away (the
+  // server has applied it; the caller never learns). Returns false if there was no answer.
   bool SendAndDrop(std::string_view method, const std::string& target, const std::string& body);
 
   // Closes the connection (if open).
