@@ -127,6 +127,10 @@ RunOutcome JobRunner::RunNext(const std::string& worker_id, const std::stop_toke
       plan.document = std::move(result.plan_document);
       plan.report = std::move(result.report);
       plan.bars = std::move(result.bars);
+      if (params.contains("replan") && params["replan"].is_object() &&
+          params["replan"].contains("execution_id") && params["replan"]["execution_id"].is_number_integer()) {
+        plan.replans_execution = storage::ExecutionId(params["replan"]["execution_id"].get<std::int64_t>());
+      }
       auto inserted = store_.InsertPlan(plan);
       if (!inserted) {
         auto r = store_.FailJob(job.id, worker_id, "cannot store the plan: " + inserted.error().message, true);

@@ -108,8 +108,8 @@ json Schemas() {
                  {"cage_version", {{"type", "integer"}}},
                  {"as_of_seq", {{"type", "integer"}}},
                  {"summary", {{"type", "object"}}},
-                 {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"bar", {{"type", "integer"}}}, {"state", {{"enum", {"planned", "approved", "picked", "placed", "tying", "tied", "failed"}}}}, {"ties_done", {{"type", "integer"}}}, {"ties_total", {{"type", "integer"}}}, {"failure_reason", {{"type", "string"}}}}}}}}},
-                 {"execution", {{"type", {"object", "null"}}}}}}};
+                 {"bars", {{"type", "array"}, {"items", {{"type", "object"}, {"properties", {{"bar", {{"type", "integer"}}}, {"state", {{"enum", {"planned", "approved", "requested", "picked", "placed", "tying", "tied", "failed"}}}}, {"ties_done", {{"type", "integer"}}}, {"ties_total", {{"type", "integer"}}}, {"failure_reason", {{"type", "string"}}}}}}}}},
+                 {"execution", {{"oneOf", {Ref("Execution"), {{"type", "null"}}}}}}}}};
   s["Job"] = {{"type", "object"},
               {"properties",
                {{"id", {{"type", "integer"}}},
@@ -144,7 +144,7 @@ json Schemas() {
                  {"report", {{"type", "object"}}},
                  {"document", {{"type", "object"}}}}}};
   s["Program"] = {{"type", "object"},
-                  {"properties", {{"program_id", {{"type", "integer"}}}, {"plan_id", {{"type", "integer"}}}, {"format", {{"enum", {"json", "rapid", "bvbs"}}}}, {"content_hash", {{"type", "string"}}}, {"content", {}}}}};
+                  {"properties", {{"program_id", {{"type", "integer"}}}, {"plan_id", {{"type", "integer"}}}, {"format", {{"enum", {"json", "rapid", "bvbs"}}}}, {"content_hash", {{"type", "string"}, {"description", "SHA-256 (hex) of the program's bytes as GET links.program serves them"}}}, {"links", {{"type", "object"}, {"properties", {{"program", {{"type", "string"}}}}}}}, {"content", {{"description", "json and rapid: the stored JSON spliced in unchanged; bvbs: the text as a JSON string"}}}}}};
   s["StartExecution"] = {{"type", "object"},
                          {"required", {"program_id"}},
                          {"additionalProperties", false},
@@ -156,20 +156,36 @@ json Schemas() {
                       {"plan_id", {{"type", "integer"}}},
                       {"cage_version", {{"type", "integer"}}},
                       {"cell_id", {{"type", "integer"}}},
-                      {"state", {{"enum", {"running", "succeeded", "failed", "cancelled"}}}},
+                      {"state", {{"enum", {"running", "paused", "succeeded", "failed", "cancelled"}}}},
                       {"last_cell_seq", {{"type", "integer"}}},
                       {"error", {{"type", {"string", "null"}}}},
                       {"started_at", {{"type", "string"}}},
-                      {"finished_at", {{"type", {"string", "null"}}}}}}};
+                      {"finished_at", {{"type", {"string", "null"}}}},
+                      {"accepted_at", {{"type", {"string", "null"}}, {"description", "when the cell sent program_accepted"}}},
+                      {"pause", {{"oneOf", {Ref("ExecutionPause"), {{"type", "null"}}}}, {"description", "set exactly while paused"}}},
+                      {"superseded_by_plan_id", {{"type", {"integer", "null"}}, {"description", "the approved replan that ended this execution"}}}}}};
+  s["ExecutionPause"] = {{"type", "object"},
+                         {"description", "What paused the execution and where (docs/api.md, Cell events)."},
+                         {"properties",
+                          {{"kind", {{"enum", {"tie_failed", "fault", "estop"}}}},
+                           {"cell_seq", {{"type", "integer"}}},
+                           {"bar", {{"type", {"integer", "null"}}}},
+                           {"tie", {{"type", {"integer", "null"}}}},
+                           {"message", {{"type", "string"}}},
+                           {"at", {{"type", "string"}}}}}};
   s["CellEvent"] = {{"type", "object"},
                     {"required", {"cell_seq", "kind"}},
                     {"additionalProperties", false},
                     {"properties",
                      {{"cell_seq", {{"type", "integer"}, {"minimum", 1}, {"description", "the cell's own sequence number; a resend with a known cell_seq is acknowledged and not applied again"}}},
-                      {"kind", {{"enum", {"bar_picked", "bar_placed", "tie_done", "bar_tied", "bar_failed", "execution_succeeded", "execution_failed"}}}},
-                      {"bar", {{"type", "integer"}, {"minimum", 0}}},
-                      {"tie", {{"type", "integer"}, {"minimum", 0}}},
-                      {"reason", {{"type", "string"}}},
+                      {"kind", {{"enum", {"program_accepted", "bar_requested", "bar_picked", "bar_placed", "tie_made", "tie_failed", "bar_done",
+                                          "fault", "estop", "resumed", "program_complete", "program_failed",
+                                          "bar_failed", "tie_done", "bar_tied", "execution_succeeded", "execution_failed"}},
+                                {"description", "docs/api.md, Cell events: which fields each kind needs; tie_done, bar_tied, execution_succeeded, execution_failed are older names of tie_made, bar_done, program_complete, program_failed"}}},
+                      {"bar", {{"type", "integer"}, {"minimum", 0}, {"description", "required for bar events; optional for fault and estop; not allowed otherwise"}}},
+                      {"tie", {{"type", "integer"}, {"minimum", 0}, {"description", "required for tie_made and tie_failed; optional for fault and estop"}}},
+                      {"message", {{"type", "string"}, {"minLength", 1}, {"maxLength", 1000}, {"description", "required for tie_failed, fault, bar_failed, program_failed"}}},
+                      {"reason", {{"type", "string"}, {"minLength", 1}, {"maxLength", 1000}, {"description", "another name for message"}}},
                       {"payload", {}}}}};
   s["EventBatch"] = {{"type", "object"},
                      {"required", {"events"}},
@@ -290,18 +306,19 @@ std::string OpenApiDocument() {
        {"404", ProblemResponseObject("No such plan.")}},
       json::array({PathParam("plan", "plan id")}));
   paths["/api/v1/plans/{plan}/program"]["get"] = Operation(
-      "getProgram", "The plan's program in one format.", readers,
-      {{"200", {{"description", "The program (JSON, or RAPID/BVBS text)."}, {"content", {{"application/json", {{"schema", {{"type", "object"}}}}}, {"text/plain", {{"schema", {{"type", "string"}}}}}}}}},
-       {"400", ProblemResponseObject("Unknown format.")},
-       {"404", ProblemResponseObject("No such plan.")},
-       {"501", ProblemResponseObject("No program in that format: the exporters are not in this build.")}},
+      "getProgram", "The plan's program in one format, byte for byte as stored at approval (its SHA-256 is the ETag and next-program's content_hash).", {"viewer", "engineer", "cell"},
+      {{"200", {{"description", "The program stored at approval: json = program JSON; rapid = a JSON bundle {format: rebarcell.rapid-bundle, files: [{task, file_name, text}]}; bvbs = BVBS text."}, {"content", {{"application/json", {{"schema", {{"type", "object"}}}}}, {"text/plain", {{"schema", {{"type", "string"}}}}}}}}},
+       {"400", ProblemResponseObject("Unknown format, or the id is not a positive integer.")},
+       {"404", ProblemResponseObject("No such plan, or (a plan approved by an older server) no program stored in that format.")},
+       {"409", ProblemResponseObject("The plan is not approved: programs are generated and stored when it is approved.")}},
       json::array({PathParam("plan", "plan id"), QueryParam("format", "program format", {{"enum", {"json", "rapid", "bvbs"}}, {"default", "json"}})}));
   paths["/api/v1/plans/{plan}/approve"]["post"] = Operation(
       "approvePlan", "Approve a plan; If-Match with its ETag is required.", engineers,
-      {{"200", {{"description", "Approved (after commit); the new ETag."}, {"content", JsonContent({{"type", "object"}, {"properties", {{"approval", Ref("Approval")}}}})}}},
+      {{"200", {{"description", "Approved (after commit) together with its programs in all three formats (json, rapid, bvbs); the new ETag."}, {"content", JsonContent({{"type", "object"}, {"properties", {{"approval", Ref("Approval")}, {"programs", {{"type", "object"}, {"description", "per format: content_hash and href"}}}}}})}}},
        {"400", ProblemResponseObject("The id is not a positive integer.")},
        {"404", ProblemResponseObject("No such plan.")},
-       {"409", ProblemResponseObject("The plan is not verified (some bar did not plan or failed the verifier; the detail names the first), or a conflict in the store.")},
+       {"409", ProblemResponseObject("The plan is not verified (some bar did not plan or failed the verifier; the detail names the first); or it is a replan whose execution is no longer paused or failed (it was resumed or superseded).")},
+       {"422", ProblemResponseObject("The programs cannot be generated (an exporter refused the plan: e.g. made for another cell or cage, a joint outside the cell's limits); every problem listed; nothing approved, nothing stored.")},
        {"412", ProblemResponseObject("Stale If-Match: the body says who approved it and when, and the current ETag.")},
        {"428", ProblemResponseObject("If-Match is missing.")}},
       json::array({PathParam("plan", "plan id"), {{"name", "If-Match"}, {"in", "header"}, {"required", true}, {"schema", {{"type", "string"}}}}}));
@@ -336,6 +353,14 @@ std::string OpenApiDocument() {
        {"409", ProblemResponseObject("A resent cell_seq differs from the first, or the execution is finished.")},
        {"422", ProblemResponseObject("The twin refused an event (unknown bar, transition not allowed).")}},
       json::array({PathParam("execution", "execution id")}), {{"required", true}, {"content", JsonContent(Ref("EventBatch"))}});
+  paths["/api/v1/executions/{execution}/replan"]["post"] = Operation(
+      "replanExecution", "Replan the rest of a paused or failed execution: a planning job for the bars not yet tied, with every other bar standing.", engineers,
+      {{"202", {{"description", "The planning job (params.replan: execution_id, bars, flagged)."}, {"content", JsonContent(Ref("Job"))}}},
+       {"400", ProblemResponseObject("Bad id or body; every problem listed.")},
+       {"404", ProblemResponseObject("No such execution.")},
+       {"409", ProblemResponseObject("The execution is running, succeeded or cancelled, or every bar of it is tied.")}},
+      json::array({PathParam("execution", "execution id")}),
+      {{"required", false}, {"content", JsonContent({{"type", "object"}, {"additionalProperties", false}, {"properties", {{"seed", {{"type", "integer"}, {"minimum", 0}}}, {"threads", {{"type", "integer"}, {"minimum", 1}, {"maximum", 256}}}}}})}});
   paths["/api/v1/stream"]["get"] = Operation(
       "openStream", "WebSocket event stream: every event after `after` from the database, then live; no gap, no duplicate.", readers,
       {{"101", {{"description", "Switching to WebSocket; text messages are StreamEvent objects."}, {"content", JsonContent(Ref("StreamEvent"))}}},

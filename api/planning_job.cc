@@ -1,5 +1,6 @@
 #include "api/planning_job.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -57,6 +58,44 @@ PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token
     if (p.contains("seed") && p["seed"].is_number_unsigned()) params.seed = p["seed"].get<std::uint64_t>();
     if (p.contains("threads") && p["threads"].is_number_unsigned()) params.threads = p["threads"].get<int>();
   }
+  // A replan (POST /executions/{id}/replan): only the remaining bars, with every other bar of
+  // the cage standing. The order becomes the others first (as they are), then the remaining bars
+  // in their original relative order, so that each remaining bar is planned with every bar that
+  // is done (and the remaining ones before it) in place.
+  nlohmann::json replan_note = nullptr;
+  if (p.is_object() && p.contains("replan")) {
+    const json& rp = p["replan"];
+    if (!rp.is_object() || !rp.contains("bars") || !rp["bars"].is_array() || rp["bars"].empty()) {
+      return Failed("the replan job has no bars to plan (params.replan.bars)");
+    }
+    std::vector<model::RebarId> remaining;
+    for (const json& b : rp["bars"]) {
+      if (!b.is_number_integer()) return Failed("params.replan.bars must hold bar ids");
+      remaining.push_back(model::RebarId(b.get<std::int64_t>()));
+    }
+    model::Cage& cage = *cage_read.cage;
+    if (!cage.supplementary || cage.supplementary->installation_order.empty()) {
+      return Failed("the cage has no installation order: it cannot be replanned");
+    }
+    std::vector<model::RebarId> order;
+    auto is_remaining = [&](model::RebarId id) {
+      return std::find(remaining.begin(), remaining.end(), id) != remaining.end();
+    };
+    for (model::RebarId id : cage.supplementary->installation_order) {
+      if (!is_remaining(id)) order.push_back(id);
+    }
+    for (model::RebarId id : cage.supplementary->installation_order) {
+      if (is_remaining(id)) order.push_back(id);
+    }
+    for (model::RebarId id : remaining) {
+      if (std::find(order.begin(), order.end(), id) == order.end()) {
+        return Failed("bar " + std::to_string(id.value()) + " to replan is not in the cage's installation order");
+      }
+    }
+    cage.supplementary->installation_order = std::move(order);
+    params.only_bars = std::move(remaining);
+    replan_note = rp;
+  }
   auto cell = std::make_shared<const kinematics::CellModel>(std::move(*cell_read.cell));
   const std::string cage_name = cage_read.cage->name;
   std::optional<planning::PlanningScene> scene;
@@ -111,6 +150,14 @@ PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token
                                 cage_name, formats::FileContentHash(request.cage_document));
   result.plan_document = formats::WritePlanJson(doc);
   result.report = formats::CagePlanReportJson(plan, cage_name);
+  if (!replan_note.is_null()) {
+    // The report says what the replan covers and which bars a person must see to first.
+    json report = json::parse(result.report, nullptr, false);
+    if (report.is_object()) {
+      report["replan"] = replan_note;
+      result.report = report.dump();
+    }
+  }
   for (const planning::BarResult& b : plan.bars) result.bars.push_back({b.bar, b.timed ? b.timed->ties : 0});
   result.status = PlanningResult::Status::kSucceeded;
   return result;

@@ -114,12 +114,13 @@ std::vector<RouteSpec> Service::Routes() {
       {"GET", "/api/v1/jobs/{job}", "getJob", kReaders, with_auth({200, 400, 404}), false},
       {"DELETE", "/api/v1/jobs/{job}", "cancelJob", kEngineers, with_auth({200, 400, 404, 409}), false},
       {"GET", "/api/v1/plans/{plan}", "getPlan", kReaders, with_auth({200, 304, 400, 404}), false},
-      {"GET", "/api/v1/plans/{plan}/program", "getProgram", kReaders, with_auth({200, 400, 404, 501}), false},
-      {"POST", "/api/v1/plans/{plan}/approve", "approvePlan", kEngineers, with_auth({200, 400, 404, 409, 412, 428}), false},
+      {"GET", "/api/v1/plans/{plan}/program", "getProgram", {Role::kViewer, Role::kEngineer, Role::kCell}, with_auth({200, 400, 404, 409}), false},
+      {"POST", "/api/v1/plans/{plan}/approve", "approvePlan", kEngineers, with_auth({200, 400, 404, 409, 412, 422, 428}), false},
       {"GET", "/api/v1/cells/{cell}/next-program", "getNextProgram", kCells, with_auth({200, 204, 400, 404}), false},
       {"POST", "/api/v1/executions", "startExecution", kCells, with_auth({201, 400, 404, 409, 422}), false},
       {"GET", "/api/v1/executions/{execution}", "getExecution", {Role::kViewer, Role::kEngineer, Role::kCell}, with_auth({200, 400, 404}), false},
       {"POST", "/api/v1/executions/{execution}/events", "postExecutionEvents", kCells, with_auth({200, 400, 404, 409, 422}), false},
+      {"POST", "/api/v1/executions/{execution}/replan", "replanExecution", kEngineers, with_auth({202, 400, 404, 409}), false},
       {"GET", "/api/v1/stream", "openStream", kReaders, with_auth({101, 400, 426}), false},
   };
   return r;
@@ -149,6 +150,7 @@ Service::Service(storage::Store& store, ServiceOptions options)
       {"startExecution", &Service::StartExecution},
       {"getExecution", &Service::GetExecution},
       {"postExecutionEvents", &Service::PostExecutionEvents},
+      {"replanExecution", &Service::ReplanExecution},
       {"openStream", &Service::StreamWithoutUpgrade},
   };
   for (const auto& spec : router_.routes()) {

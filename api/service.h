@@ -142,6 +142,7 @@ class Service {
   Response StartExecution(Context& c);
   Response PostExecutionEvents(Context& c);
   Response GetExecution(Context& c);
+  Response ReplanExecution(Context& c);
   Response StreamWithoutUpgrade(Context& c);
 
   std::optional<Response> TryNextProgram(storage::CellId cell, storage::ProgramFormat format);

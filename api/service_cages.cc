@@ -336,14 +336,7 @@ Response Service::GetTwin(Context& c) {
   }
   json execution = nullptr;
   if (twin->current_execution) {
-    const auto& e = *twin->current_execution;
-    execution = {{"id", e.id.value()},
-                 {"state", std::string(storage::ToString(e.state))},
-                 {"plan_id", e.plan.value()},
-                 {"program_id", e.program.value()},
-                 {"cell_id", e.cell.value()},
-                 {"last_cell_seq", e.last_cell_seq},
-                 {"started_at", FormatTime(e.started_at)}};
+    execution = ExecutionJson(*twin->current_execution);
   }
   json body{{"cage_id", cage->id.value()},
             {"cage_version", cage->latest.id.value()},

@@ -11,7 +11,19 @@ using namespace internal;
 
 namespace {
 
-json ExecutionJson(const storage::Execution& e) {
+json PauseJson(const std::optional<storage::ExecutionPause>& p) {
+  if (!p) return nullptr;
+  return json{{"kind", p->kind},
+              {"cell_seq", p->cell_seq},
+              {"bar", p->bar ? json(p->bar->value()) : json(nullptr)},
+              {"tie", p->tie ? json(p->tie->value()) : json(nullptr)},
+              {"message", p->message},
+              {"at", FormatTime(p->at)}};
+}
+
+}  // namespace
+
+json internal::ExecutionJson(const storage::Execution& e) {
   return json{{"id", e.id.value()},
               {"program_id", e.program.value()},
               {"plan_id", e.plan.value()},
@@ -22,10 +34,15 @@ json ExecutionJson(const storage::Execution& e) {
               {"error", e.error.empty() ? json(nullptr) : json(e.error)},
               {"started_at", FormatTime(e.started_at)},
               {"finished_at", e.finished_at ? json(FormatTime(*e.finished_at)) : json(nullptr)},
+              {"accepted_at", e.accepted_at ? json(FormatTime(*e.accepted_at)) : json(nullptr)},
+              {"pause", PauseJson(e.pause)},
+              {"superseded_by_plan_id", e.superseded_by ? json(e.superseded_by->value()) : json(nullptr)},
               {"links",
                {{"self", "/api/v1/executions/" + std::to_string(e.id.value())},
                 {"events", "/api/v1/executions/" + std::to_string(e.id.value()) + "/events"}}}};
 }
+
+namespace {
 
 Response Forbidden(const std::string& detail) { return ProblemResponse(403, "forbidden", "Forbidden", detail); }
 
@@ -39,13 +56,26 @@ std::optional<Response> Service::TryNextProgram(storage::CellId cell, storage::P
   if (!next) return StoreProblem(next.error());
   if (!next->has_value()) return std::nullopt;
   const auto& p = **next;
-  json content = p.content;
-  if (format == storage::ProgramFormat::kJson && json::accept(p.content)) content = json::parse(p.content);
-  auto r = JsonResponse(200, json{{"program_id", p.id.value()},
-                                  {"plan_id", p.plan.value()},
-                                  {"format", std::string(storage::ToString(p.format))},
-                                  {"content_hash", p.content_hash},
-                                  {"content", std::move(content)}});
+  // The content is spliced in byte for byte (a json program is a JSON value, the others a JSON
+  // string), so that nothing is re-serialized; links.program serves the exact bytes whose
+  // SHA-256 is content_hash.
+  const std::string href = "/api/v1/plans/" + std::to_string(p.plan.value()) + "/program?format=" +
+                           std::string(storage::ToString(p.format));
+  std::string body = json{{"program_id", p.id.value()},
+                          {"plan_id", p.plan.value()},
+                          {"format", std::string(storage::ToString(p.format))},
+                          {"content_hash", p.content_hash},
+                          {"links", {{"program", href}}}}
+                         .dump();
+  body.pop_back();  // the closing brace
+  body += ",\"content\":";
+  if (format == storage::ProgramFormat::kBvbs || !json::accept(p.content)) {
+    body += json(p.content).dump();
+  } else {
+    body += p.content;
+  }
+  body += "}";
+  auto r = JsonResponse(200, std::move(body));
   r.set("ETag", "\"" + p.content_hash + "\"");
   return r;
 }
@@ -168,8 +198,10 @@ Response Service::PostExecutionEvents(Context& c) {
           auto kind = it->is_string() ? storage::ParseCellEventKind(it->get<std::string>()) : std::nullopt;
           if (!kind) {
             problems.push_back({at + "/kind",
-                                "expected one of bar_picked, bar_placed, tie_done, bar_tied, bar_failed, "
-                                "execution_succeeded, execution_failed"});
+                                "expected one of program_accepted, bar_requested, bar_picked, bar_placed, "
+                                "tie_made, tie_failed, bar_done, fault, estop, resumed, program_complete, "
+                                "program_failed (or the older tie_done, bar_tied, bar_failed, "
+                                "execution_succeeded, execution_failed)"});
             ok = false;
           } else {
             ev.kind = *kind;
@@ -188,9 +220,12 @@ Response Service::PostExecutionEvents(Context& c) {
           } else {
             ev.tie = model::TieId(it->get<std::int64_t>());
           }
-        } else if (k == "reason") {
-          if (!it->is_string()) {
-            problems.push_back({at + "/reason", "expected a string"});
+        } else if (k == "reason" || k == "message") {
+          if (!it->is_string() || it->get<std::string>().empty() || it->get<std::string>().size() > 1000) {
+            problems.push_back({at + "/" + k, "expected a string of 1 to 1000 characters"});
+            ok = false;
+          } else if (e.contains("reason") && e.contains("message")) {
+            if (k == "message") problems.push_back({at + "/message", "give message or reason, not both"});
             ok = false;
           } else {
             ev.reason = it->get<std::string>();
@@ -198,20 +233,23 @@ Response Service::PostExecutionEvents(Context& c) {
         } else if (k == "payload") {
           ev.payload = it->dump();
         } else {
-          problems.push_back({at + "/" + k, "unknown field; allowed: cell_seq, kind, bar, tie, reason, payload"});
+          problems.push_back({at + "/" + k, "unknown field; allowed: cell_seq, kind, bar, tie, message (or reason), payload"});
           ok = false;
         }
       }
       if (!e.contains("cell_seq")) problems.push_back({at + "/cell_seq", "required"}), ok = false;
       if (!e.contains("kind")) problems.push_back({at + "/kind", "required"}), ok = false;
       if (ok) {
-        const bool bar_event = ev.kind != storage::CellEventKind::kExecutionSucceeded &&
-                               ev.kind != storage::CellEventKind::kExecutionFailed;
-        if (bar_event && !e.contains("bar")) problems.push_back({at + "/bar", "required for " + std::string(storage::ToString(ev.kind))});
-        if (ev.kind == storage::CellEventKind::kTieDone && !ev.tie) problems.push_back({at + "/tie", "required for tie_done"});
-        if ((ev.kind == storage::CellEventKind::kBarFailed || ev.kind == storage::CellEventKind::kExecutionFailed) &&
-            ev.reason.empty())
-          problems.push_back({at + "/reason", "required for " + std::string(storage::ToString(ev.kind))});
+        const std::string kind(storage::ToString(ev.kind));
+        if (storage::CellEventNeedsBar(ev.kind) && !e.contains("bar")) problems.push_back({at + "/bar", "required for " + kind});
+        if (!storage::CellEventMayHaveBar(ev.kind) && e.contains("bar")) problems.push_back({at + "/bar", "not allowed for " + kind});
+        const bool needs_tie = ev.kind == storage::CellEventKind::kTieDone || ev.kind == storage::CellEventKind::kTieFailed;
+        const bool may_tie = needs_tie || ev.kind == storage::CellEventKind::kFault || ev.kind == storage::CellEventKind::kEstop;
+        if (needs_tie && !ev.tie) problems.push_back({at + "/tie", "required for " + kind});
+        if (!may_tie && ev.tie) problems.push_back({at + "/tie", "not allowed for " + kind});
+        const bool needs_message = ev.kind == storage::CellEventKind::kTieFailed || ev.kind == storage::CellEventKind::kBarFailed ||
+                                   ev.kind == storage::CellEventKind::kFault || ev.kind == storage::CellEventKind::kExecutionFailed;
+        if (needs_message && ev.reason.empty()) problems.push_back({at + "/message", "required for " + kind});
       }
       batch.push_back(std::move(ev));
     }

@@ -52,6 +52,9 @@ std::optional<std::int64_t> ParseId(const std::string& text, const std::string& 
 Response ValidationProblem(const std::vector<FieldProblem>& problems,
                            const std::string& detail = "the request has invalid parameters");
 
+// An execution as GET /api/v1/executions/{id} and the twin show it (api/service_cell.cc).
+json ExecutionJson(const storage::Execution& e);
+
 // A stored text column as JSON when it parses, else as a JSON string.
 inline json ParsedOrString(const std::string& text) {
   if (!text.empty() && json::accept(text)) return json::parse(text);

@@ -2,6 +2,7 @@
 // approval (If-Match).
 #include "api/json_codec.h"
 #include "api/planning_job.h"
+#include "api/program_export.h"
 #include "api/service.h"
 #include "api/service_internal.h"
 #include "storage/sha256.h"
@@ -184,15 +185,23 @@ Response Service::GetProgram(Context& c) {
   if (!problems.empty()) return ValidationProblem(problems);
   auto plan = store_.GetPlan(storage::PlanId(*id));
   if (!plan) return StoreProblem(plan.error());
+  if (!plan->approval) {
+    return ProblemResponse(409, "plan-not-approved", "Conflict",
+                           "plan " + std::to_string(*id) +
+                               " is not approved: its programs (json, rapid, bvbs) are generated and stored when it is "
+                               "approved (POST /api/v1/plans/" + std::to_string(*id) + "/approve)",
+                           {{"/path/plan", "not approved"}});
+  }
   auto program = store_.GetProgram(plan->id, *format);
   if (!program) {
     if (program.error().code != storage::ErrorCode::kNotFound) return StoreProblem(program.error());
-    return ProblemResponse(501, "exporter-not-available", "Not Implemented",
-                           "no " + format_name + " program exists for plan " + std::to_string(*id) +
-                               ": the program exporters (JSON program, RAPID, BVBS) are not in this build yet");
+    return ProblemResponse(404, "program-missing", "Not Found",
+                           "plan " + std::to_string(*id) + " has no " + format_name +
+                               " program: it was approved by a server that did not generate programs at approval; "
+                               "plan and approve the cage again");
   }
   Response r;
-  r.set("Content-Type", *format == storage::ProgramFormat::kJson ? "application/json" : "text/plain; charset=utf-8");
+  r.set("Content-Type", *format == storage::ProgramFormat::kBvbs ? "text/plain; charset=utf-8" : "application/json");
   r.set("ETag", "\"" + program->content_hash + "\"");
   r.body = program->content;
   return r;
@@ -243,9 +252,25 @@ Response Service::ApprovePlan(Context& c) {
                              {{"/report/verified", "must be true"}});
     }
   }
-  auto approval = store_.ApprovePlan(plan->id, plan->content_hash, c.principal.name);
+  // The programs in all three formats, generated before anything is written, then stored in the
+  // approval's own transaction: an approved plan always has its programs, a failed export
+  // approves nothing.
+  auto content = store_.GetCageContent(plan->cage_version);
+  if (!content) return StoreProblem(content.error());
+  ProgramExport exported = ExportPrograms(plan->document, content->cage_document, options_.cell_document);
+  if (!exported.problems.empty()) {
+    return ProblemResponse(422, "program-export-failed", "Unprocessable Content",
+                           "plan " + std::to_string(*id) +
+                               " was not approved: its programs cannot be generated (" + exported.problems[0].pointer +
+                               ": " + exported.problems[0].detail + ")",
+                           exported.problems);
+  }
+  auto approval = store_.ApprovePlanWithPrograms(plan->id, plan->content_hash, c.principal.name, exported.programs);
   if (!approval) {
     const auto code = approval.error().code;
+    if (code == storage::ErrorCode::kInvalidState) {
+      return ProblemResponse(409, "replan-not-applicable", "Conflict", approval.error().message);
+    }
     if (code == storage::ErrorCode::kStale || code == storage::ErrorCode::kConflict) {
       auto now = store_.GetPlan(plan->id);
       return stale(now ? *now : *plan, approval.error().message);
@@ -253,9 +278,115 @@ Response Service::ApprovePlan(Context& c) {
     return StoreProblem(approval.error());
   }
   auto updated = store_.GetPlan(plan->id);
-  json body{{"approval", ApprovalJson(*approval)}};
+  json programs = json::object();
+  for (const auto& p : exported.programs) {
+    const std::string f(storage::ToString(p.format));
+    programs[f] = {{"content_hash", storage::Sha256Hex(p.content)},
+                   {"href", "/api/v1/plans/" + std::to_string(*id) + "/program?format=" + f}};
+  }
+  json body{{"approval", ApprovalJson(*approval)}, {"programs", std::move(programs)}};
   auto r = JsonResponse(200, body);
   if (updated) r.set("ETag", PlanEtag(*updated));
+  return r;
+}
+
+}  // namespace rebarcell::api
+
+namespace rebarcell::api {
+
+using namespace internal;
+
+Response Service::ReplanExecution(Context& c) {
+  std::vector<FieldProblem> problems;
+  auto id = ParseId(c.params["execution"], "/path/execution", problems);
+  json body = json::object();
+  if (!c.request.body.empty()) {
+    body = json::parse(c.request.body, nullptr, false);
+    if (body.is_discarded() || !body.is_object()) {
+      problems.push_back({"", "the body must be a JSON object (or empty)"});
+      body = json::object();
+    }
+  }
+  std::int64_t seed = 0;
+  for (auto it = body.begin(); it != body.end(); ++it) {
+    if (it.key() == "seed") {
+      if (!it->is_number_unsigned()) problems.push_back({"/seed", "expected an integer >= 0"});
+      else seed = it->get<std::int64_t>();
+    } else if (it.key() == "threads") {
+      if (!it->is_number_unsigned() || it->get<std::int64_t>() < 1 || it->get<std::int64_t>() > 256)
+        problems.push_back({"/threads", "expected an integer from 1 to 256"});
+    } else {
+      problems.push_back({"/" + it.key(), "unknown field; allowed: seed, threads"});
+    }
+  }
+  if (!problems.empty()) return ValidationProblem(problems);
+  auto execution = store_.GetExecution(storage::ExecutionId(*id));
+  if (!execution) return StoreProblem(execution.error());
+  const std::string what = "execution " + std::to_string(*id);
+  if (execution->superseded_by) {
+    return ProblemResponse(409, "already-replanned", "Conflict",
+                           what + " was already superseded by plan " + std::to_string(execution->superseded_by->value()));
+  }
+  if (execution->state != storage::ExecutionState::kPaused && execution->state != storage::ExecutionState::kFailed) {
+    return ProblemResponse(409, "execution-not-stopped", "Conflict",
+                           what + " is " + std::string(storage::ToString(execution->state)) +
+                               ": only a paused or failed execution can be replanned",
+                           {{"/path/execution", "must be paused or failed"}});
+  }
+  auto plan = store_.GetPlan(execution->plan);
+  if (!plan) return StoreProblem(plan.error());
+  const json doc = json::parse(plan->document, nullptr, false);
+  if (!doc.is_object() || !doc.contains("bars") || !doc["bars"].is_array()) {
+    return ProblemResponse(422, "plan-unreadable", "Unprocessable Content",
+                           "plan " + std::to_string(plan->id.value()) + " of " + what + " has no readable bar list");
+  }
+  auto twin = store_.GetTwin(execution->cage_version);
+  if (!twin) return StoreProblem(twin.error());
+  std::map<std::int64_t, const storage::BarStatus*> status;
+  for (const auto& b : twin->bars) status[b.bar.value()] = &b;
+  json bars = json::array(), flagged = json::array();
+  for (const json& b : doc["bars"]) {
+    if (!b.is_object() || !b.contains("bar_id") || !b["bar_id"].is_number_integer()) continue;
+    const std::int64_t bar = b["bar_id"].get<std::int64_t>();
+    auto it = status.find(bar);
+    const storage::BarState state = it == status.end() ? storage::BarState::kApproved : it->second->state;
+    if (state == storage::BarState::kTied) continue;
+    bars.push_back(bar);
+    std::string reason;
+    switch (state) {
+      case storage::BarState::kFailed:
+        reason = it->second->failure_reason + "; it may be in the cage, held or displaced: take it out of the cell and put it back into the fixture before approving";
+        break;
+      case storage::BarState::kPicked:
+      case storage::BarState::kPlaced:
+      case storage::BarState::kTying:
+        reason = "it was " + std::string(storage::ToString(state)) +
+                 " when the execution stopped: take it out of the cell and put it back into the fixture before approving";
+        break;
+      case storage::BarState::kRequested:
+        reason = "it was requested from the cut-and-bend machine: the new program requests it again; use the one delivered or cancel the request";
+        break;
+      default:
+        break;
+    }
+    if (!reason.empty()) flagged.push_back({{"bar", bar}, {"state", std::string(storage::ToString(state))}, {"reason", reason}});
+  }
+  if (bars.empty()) {
+    return ProblemResponse(409, "nothing-to-replan", "Conflict", "every bar of " + what + " is tied: nothing is left to plan");
+  }
+  json params{{"cage_version", execution->cage_version.value()},
+              {"seed", seed},
+              {"replan", {{"execution_id", *id}, {"bars", bars}, {"flagged", flagged}}}};
+  if (body.contains("threads")) params["threads"] = body["threads"];
+  storage::NewJob job;
+  job.kind = "plan";
+  job.params = params.dump();
+  job.cage = plan->cage;
+  job.max_attempts = 3;
+  auto enqueued = store_.EnqueueJob(job);
+  if (!enqueued) return StoreProblem(enqueued.error());
+  auto r = JsonResponse(202, JobJson(enqueued->job));
+  r.set("Location", "/api/v1/jobs/" + std::to_string(enqueued->job.id.value()));
   return r;
 }
 

@@ -200,12 +200,75 @@ CREATE TABLE cell_events (
 ALTER TABLE jobs ADD COLUMN result_plan_id INTEGER REFERENCES plans(id) ON DELETE SET NULL;
 )sql";
 
+
+// Version 3: the twin under faults and replanning. Executions can pause (with what happened
+// and where), record the cell's acceptance and the replan that superseded them; a plan can be
+// the replan of an execution; bar state 'requested'; the new cell event kinds. bar_status and
+// cell_events are rebuilt for their CHECK constraints (no table references them); executions
+// and plans only gain columns (other tables reference them).
+constexpr const char* kMigration3 = R"sql(
+ALTER TABLE executions ADD COLUMN paused INTEGER NOT NULL DEFAULT 0 CHECK (paused IN (0, 1));
+ALTER TABLE executions ADD COLUMN pause_kind TEXT NOT NULL DEFAULT '';
+ALTER TABLE executions ADD COLUMN pause_cell_seq INTEGER;
+ALTER TABLE executions ADD COLUMN pause_bar_id INTEGER;
+ALTER TABLE executions ADD COLUMN pause_tie_id INTEGER;
+ALTER TABLE executions ADD COLUMN pause_message TEXT NOT NULL DEFAULT '';
+ALTER TABLE executions ADD COLUMN paused_at_ms INTEGER;
+ALTER TABLE executions ADD COLUMN accepted_at_ms INTEGER;
+ALTER TABLE executions ADD COLUMN superseded_by_plan_id INTEGER;
+
+ALTER TABLE plans ADD COLUMN replans_execution_id INTEGER;
+
+CREATE TABLE bar_status_v3 (
+  cage_version_id INTEGER NOT NULL REFERENCES cage_versions(id) ON DELETE CASCADE,
+  bar_id INTEGER NOT NULL CHECK (bar_id >= 0),
+  state TEXT NOT NULL
+    CHECK (state IN ('planned', 'approved', 'requested', 'picked', 'placed', 'tying', 'tied',
+                     'failed')),
+  ties_done INTEGER NOT NULL DEFAULT 0 CHECK (ties_done >= 0),
+  ties_total INTEGER NOT NULL CHECK (ties_total >= 0),
+  failure_reason TEXT NOT NULL DEFAULT '',
+  plan_id INTEGER REFERENCES plans(id) ON DELETE SET NULL,
+  execution_id INTEGER REFERENCES executions(id) ON DELETE SET NULL,
+  updated_at_ms INTEGER NOT NULL,
+  CHECK (ties_done <= ties_total),
+  CHECK ((state = 'failed') = (failure_reason <> '')),
+  PRIMARY KEY (cage_version_id, bar_id)
+) STRICT, WITHOUT ROWID;
+INSERT INTO bar_status_v3 SELECT cage_version_id, bar_id, state, ties_done, ties_total,
+  failure_reason, plan_id, execution_id, updated_at_ms FROM bar_status;
+DROP TABLE bar_status;
+ALTER TABLE bar_status_v3 RENAME TO bar_status;
+
+CREATE TABLE cell_events_v3 (
+  execution_id INTEGER NOT NULL REFERENCES executions(id) ON DELETE CASCADE,
+  cell_seq INTEGER NOT NULL CHECK (cell_seq >= 1),
+  kind TEXT NOT NULL CHECK (kind IN ('program_accepted', 'bar_requested', 'bar_picked',
+                                     'bar_placed', 'tie_made', 'tie_failed', 'bar_done',
+                                     'bar_failed', 'fault', 'estop', 'resumed',
+                                     'program_complete', 'program_failed', 'tie_done',
+                                     'bar_tied', 'execution_succeeded', 'execution_failed')),
+  bar_id INTEGER,
+  tie_id INTEGER,
+  reason TEXT NOT NULL DEFAULT '',
+  payload TEXT NOT NULL DEFAULT '',
+  event_seq INTEGER NOT NULL,
+  received_at_ms INTEGER NOT NULL,
+  PRIMARY KEY (execution_id, cell_seq)
+) STRICT, WITHOUT ROWID;
+INSERT INTO cell_events_v3 SELECT execution_id, cell_seq, kind, bar_id, tie_id, reason, payload,
+  event_seq, received_at_ms FROM cell_events;
+DROP TABLE cell_events;
+ALTER TABLE cell_events_v3 RENAME TO cell_events;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
   static const std::vector<Migration> kAll = {
       {1, "cages, cells, jobs, events, tokens, idempotency keys", kMigration1},
       {2, "plans, approvals, programs, executions, twin, cell events", kMigration2},
+      {3, "paused executions, replans, bar state requested, cell event kinds", kMigration3},
   };
   return kAll;
 }

@@ -191,7 +191,7 @@ Job LoadJob(Connection& c, JobId id) {
 
 constexpr const char* kPlanCols =
     "p.id, p.cage_version_id, v.cage_id, p.job_id, p.content_hash, p.created_at_ms, a.id, "
-    "a.plan_hash, a.approved_by, a.approved_at_ms";
+    "a.plan_hash, a.approved_by, a.approved_at_ms, p.replans_execution_id";
 
 Plan ReadPlanMeta(const Statement& s) {
   Plan p;
@@ -204,6 +204,7 @@ Plan ReadPlanMeta(const Statement& s) {
   if (!s.IsNull(6)) {
     p.approval = Approval{ApprovalId(s.Int(6)), p.id, s.Text(7), s.Text(8), FromMs(s.Int(9))};
   }
+  if (auto e = s.OptInt(10)) p.replans_execution = ExecutionId(*e);
   return p;
 }
 
@@ -223,7 +224,9 @@ Program ReadProgram(const Statement& s) {
 
 constexpr const char* kExecutionSelect =
     "SELECT e.id, e.program_id, pr.plan_id, pl.cage_version_id, e.cell_id, e.state, "
-    "e.last_cell_seq, e.error, e.started_at_ms, e.finished_at_ms FROM executions e "
+    "e.last_cell_seq, e.error, e.started_at_ms, e.finished_at_ms, e.paused, e.pause_kind, "
+    "e.pause_cell_seq, e.pause_bar_id, e.pause_tie_id, e.pause_message, e.paused_at_ms, "
+    "e.accepted_at_ms, e.superseded_by_plan_id FROM executions e "
     "JOIN programs pr ON pr.id = e.program_id JOIN plans pl ON pl.id = pr.plan_id ";
 
 Execution ReadExecution(const Statement& s) {
@@ -238,6 +241,19 @@ Execution ReadExecution(const Statement& s) {
   e.error = s.Text(7);
   e.started_at = FromMs(s.Int(8));
   e.finished_at = OptFromMs(s.OptInt(9));
+  if (e.state == ExecutionState::kRunning && s.Int(10) != 0) {
+    e.state = ExecutionState::kPaused;
+    ExecutionPause p;
+    p.kind = s.Text(11);
+    p.cell_seq = s.OptInt(12).value_or(0);
+    if (auto b = s.OptInt(13)) p.bar = model::RebarId(*b);
+    if (auto t = s.OptInt(14)) p.tie = model::TieId(*t);
+    p.message = s.Text(15);
+    p.at = FromMs(s.OptInt(16).value_or(0));
+    e.pause = std::move(p);
+  }
+  e.accepted_at = OptFromMs(s.OptInt(17));
+  if (auto p = s.OptInt(18)) e.superseded_by = PlanId(*p);
   return e;
 }
 
@@ -246,6 +262,12 @@ std::optional<Execution> FindExecution(Connection& c, ExecutionId id) {
   s.Bind(1, id.value());
   if (!s.Step()) return std::nullopt;
   return ReadExecution(s);
+}
+
+// NULL for a negative id ("none"), else the id.
+std::optional<std::int64_t> NoneIfNegative(std::int64_t id) {
+  if (id < 0) return std::nullopt;
+  return id;
 }
 
 std::optional<Cell> FindCell(Connection& c, CellId id) {
@@ -970,6 +992,20 @@ class SqliteStore final : public Store {
       if (plan.job && !FindJob(w.c, *plan.job)) {
         Fail(ErrorCode::kNotFound, "job " + std::to_string(plan.job->value()) + " does not exist");
       }
+      if (plan.replans_execution) {
+        auto ex = FindExecution(w.c, *plan.replans_execution);
+        if (!ex) {
+          Fail(ErrorCode::kNotFound, "execution " +
+                                         std::to_string(plan.replans_execution->value()) +
+                                         " (the one replanned) does not exist");
+        }
+        if (ex->cage_version != plan.cage_version) {
+          Fail(ErrorCode::kInvalidArgument,
+               "execution " + std::to_string(plan.replans_execution->value()) +
+                   " builds cage version " + std::to_string(ex->cage_version.value()) +
+                   ", not " + std::to_string(plan.cage_version.value()));
+        }
+      }
       std::set<std::int64_t> seen;
       for (std::size_t i = 0; i < plan.bars.size(); ++i) {
         const PlannedBar& b = plan.bars[i];
@@ -987,15 +1023,19 @@ class SqliteStore final : public Store {
       p.document = plan.document;
       p.report = plan.report;
       p.created_at = w.now;
+      p.replans_execution = plan.replans_execution;
       w.c.Prepare(
              "INSERT INTO plans(cage_version_id, job_id, content_hash, document, report, "
-             "created_at_ms) VALUES (?, ?, ?, ?, ?, ?)")
+             "created_at_ms, replans_execution_id) VALUES (?, ?, ?, ?, ?, ?, ?)")
           .Bind(1, plan.cage_version.value())
           .Bind(2, plan.job ? std::optional<std::int64_t>(plan.job->value()) : std::nullopt)
           .Bind(3, p.content_hash)
           .Bind(4, plan.document)
           .Bind(5, plan.report)
           .Bind(6, Ms(w.now))
+          .Bind(7, plan.replans_execution
+                       ? std::optional<std::int64_t>(plan.replans_execution->value())
+                       : std::nullopt)
           .Run();
       p.id = PlanId(w.c.LastInsertRowId());
       for (const PlannedBar& b : plan.bars) {
@@ -1024,6 +1064,7 @@ class SqliteStore final : public Store {
           .Add("cage_version_id", plan.cage_version.value())
           .Add("content_hash", p.content_hash);
       if (plan.job) e.Add("job_id", plan.job->value());
+      if (plan.replans_execution) e.Add("replans_execution_id", plan.replans_execution->value());
       w.Append("plan", EntityOf("plan", p.id.value()), e.str());
       return p;
     });
@@ -1040,8 +1081,8 @@ class SqliteStore final : public Store {
         Fail(ErrorCode::kNotFound, "plan " + std::to_string(plan.value()) + " does not exist");
       }
       Plan p = ReadPlanMeta(s);
-      p.document = s.Text(10);
-      p.report = s.Text(11);
+      p.document = s.Text(11);
+      p.report = s.Text(12);
       return p;
     });
   }
@@ -1061,104 +1102,173 @@ class SqliteStore final : public Store {
 
   Result<Approval> ApprovePlan(PlanId plan, const std::string& expected_hash,
                                const std::string& who) override {
+    return Write([&](WriteCtx& w) { return ApproveInTx(w, plan, expected_hash, who); });
+  }
+
+  Result<Approval> ApprovePlanWithPrograms(PlanId plan, const std::string& expected_hash,
+                                           const std::string& who,
+                                           const std::vector<NewProgram>& programs) override {
     return Write([&](WriteCtx& w) {
-      const std::string what = "plan " + std::to_string(plan.value());
-      if (who.empty() || who.size() > 256) {
-        Fail(ErrorCode::kInvalidArgument, "approver must be 1..256 characters");
-      }
-      std::string hash;
-      std::int64_t version = 0;
+      // Programs first (the plan is still unapproved, so an earlier unapproved program of a
+      // format is replaced), then the approval; a failure of either rolls back both.
       {
-        Statement s = w.c.Prepare(
-            "SELECT p.content_hash, p.cage_version_id, a.approved_by, a.approved_at_ms FROM "
-            "plans p LEFT JOIN approvals a ON a.plan_id = p.id WHERE p.id = ?");
+        Statement s = w.c.Prepare("SELECT 1 FROM plans WHERE id = ?");
         s.Bind(1, plan.value());
-        if (!s.Step()) Fail(ErrorCode::kNotFound, what + " does not exist");
-        hash = s.Text(0);
-        version = s.Int(1);
-        if (hash != expected_hash) {
-          Fail(ErrorCode::kStale, what + " has content hash " + hash + ", not " + expected_hash);
-        }
-        if (!s.IsNull(2)) {
-          Fail(ErrorCode::kConflict, what + " is already approved by " + s.Text(2));
+        if (!s.Step()) {
+          Fail(ErrorCode::kNotFound, "plan " + std::to_string(plan.value()) + " does not exist");
         }
       }
+      for (const NewProgram& p : programs) PutProgramInTx(w, plan, p.format, p.content);
+      return ApproveInTx(w, plan, expected_hash, who);
+    });
+  }
+
+  Approval ApproveInTx(WriteCtx& w, PlanId plan, const std::string& expected_hash,
+                       const std::string& who) {
+    const std::string what = "plan " + std::to_string(plan.value());
+    if (who.empty() || who.size() > 256) {
+      Fail(ErrorCode::kInvalidArgument, "approver must be 1..256 characters");
+    }
+    std::string hash;
+    std::int64_t version = 0;
+    std::optional<std::int64_t> replans;
+    {
+      Statement s = w.c.Prepare(
+          "SELECT p.content_hash, p.cage_version_id, a.approved_by, a.approved_at_ms, "
+          "p.replans_execution_id FROM plans p LEFT JOIN approvals a ON a.plan_id = p.id "
+          "WHERE p.id = ?");
+      s.Bind(1, plan.value());
+      if (!s.Step()) Fail(ErrorCode::kNotFound, what + " does not exist");
+      hash = s.Text(0);
+      version = s.Int(1);
+      if (hash != expected_hash) {
+        Fail(ErrorCode::kStale, what + " has content hash " + hash + ", not " + expected_hash);
+      }
+      if (!s.IsNull(2)) {
+        Fail(ErrorCode::kConflict, what + " is already approved by " + s.Text(2));
+      }
+      replans = s.OptInt(4);
+    }
+    w.c.Prepare(
+           "INSERT INTO approvals(plan_id, plan_hash, approved_by, approved_at_ms) "
+           "VALUES (?, ?, ?, ?)")
+        .Bind(1, plan.value())
+        .Bind(2, hash)
+        .Bind(3, who)
+        .Bind(4, Ms(w.now))
+        .Run();
+    Approval a{ApprovalId(w.c.LastInsertRowId()), plan, hash, who, w.now};
+    if (replans) {
+      // A replan: the execution it continues must still be stopped (paused or failed); it ends
+      // here, and the remaining bars (whatever state the failure left them in) are this plan's.
+      auto ex = FindExecution(w.c, ExecutionId(*replans));
+      if (!ex) Fail(ErrorCode::kNotFound, "execution " + std::to_string(*replans) + " does not exist");
+      if (ex->state != ExecutionState::kPaused && ex->state != ExecutionState::kFailed) {
+        Fail(ErrorCode::kInvalidState,
+             what + " replans execution " + std::to_string(*replans) + ", which is " +
+                 std::string(ToString(ex->state)) +
+                 " (only a paused or failed execution can be superseded by a replan)");
+      }
+      if (ex->superseded_by) {
+        Fail(ErrorCode::kInvalidState, "execution " + std::to_string(*replans) +
+                                           " was already superseded by plan " +
+                                           std::to_string(ex->superseded_by->value()));
+      }
       w.c.Prepare(
-             "INSERT INTO approvals(plan_id, plan_hash, approved_by, approved_at_ms) "
-             "VALUES (?, ?, ?, ?)")
-          .Bind(1, plan.value())
-          .Bind(2, hash)
-          .Bind(3, who)
-          .Bind(4, Ms(w.now))
-          .Run();
-      Approval a{ApprovalId(w.c.LastInsertRowId()), plan, hash, who, w.now};
-      // The plan's bars become approved unless the cell is already building them.
-      w.c.Prepare(
-             "INSERT INTO bar_status(cage_version_id, bar_id, state, ties_total, plan_id, "
-             "updated_at_ms) SELECT ?, bar_id, 'approved', ties_total, plan_id, ? FROM plan_bars "
-             "WHERE plan_id = ? ON CONFLICT(cage_version_id, bar_id) DO UPDATE SET state = "
-             "'approved', ties_total = excluded.ties_total, ties_done = 0, plan_id = "
-             "excluded.plan_id, updated_at_ms = excluded.updated_at_ms WHERE bar_status.state IN "
-             "('planned', 'approved')")
-          .Bind(1, version)
+             "UPDATE executions SET state = CASE WHEN state = 'running' THEN 'cancelled' ELSE "
+             "state END, paused = 0, error = CASE WHEN state = 'running' THEN ? ELSE error END, "
+             "finished_at_ms = coalesce(finished_at_ms, ?), superseded_by_plan_id = ? WHERE id = ?")
+          .Bind(1, "superseded by plan " + std::to_string(plan.value()) + " (replan of the rest)")
           .Bind(2, Ms(w.now))
           .Bind(3, plan.value())
+          .Bind(4, *replans)
           .Run();
-      w.Append("plan", EntityOf("plan", plan.value()),
+      w.c.Prepare(
+             "UPDATE bar_status SET state = 'approved', ties_done = 0, failure_reason = '', "
+             "ties_total = (SELECT ties_total FROM plan_bars WHERE plan_id = ?1 AND bar_id = "
+             "bar_status.bar_id), plan_id = ?1, updated_at_ms = ?2 WHERE cage_version_id = ?3 AND "
+             "bar_id IN (SELECT bar_id FROM plan_bars WHERE plan_id = ?1) AND state <> 'tied'")
+          .Bind(1, plan.value())
+          .Bind(2, Ms(w.now))
+          .Bind(3, version)
+          .Run();
+      w.Append("execution", EntityOf("execution", *replans),
                Json()
-                   .Add("type", "plan.approved")
-                   .Add("plan_id", plan.value())
+                   .Add("type", "execution.superseded")
+                   .Add("execution_id", *replans)
                    .Add("cage_version_id", version)
-                   .Add("content_hash", hash)
-                   .Add("approved_by", who)
+                   .Add("superseded_by_plan_id", plan.value())
                    .str());
-      return a;
-    });
+    }
+    // The plan's bars become approved unless the cell is already building them.
+    w.c.Prepare(
+           "INSERT INTO bar_status(cage_version_id, bar_id, state, ties_total, plan_id, "
+           "updated_at_ms) SELECT ?, bar_id, 'approved', ties_total, plan_id, ? FROM plan_bars "
+           "WHERE plan_id = ? ON CONFLICT(cage_version_id, bar_id) DO UPDATE SET state = "
+           "'approved', ties_total = excluded.ties_total, ties_done = 0, plan_id = "
+           "excluded.plan_id, updated_at_ms = excluded.updated_at_ms WHERE bar_status.state IN "
+           "('planned', 'approved')")
+        .Bind(1, version)
+        .Bind(2, Ms(w.now))
+        .Bind(3, plan.value())
+        .Run();
+    Json e;
+    e.Add("type", "plan.approved")
+        .Add("plan_id", plan.value())
+        .Add("cage_version_id", version)
+        .Add("content_hash", hash)
+        .Add("approved_by", who);
+    if (replans) e.Add("replans_execution_id", *replans);
+    w.Append("plan", EntityOf("plan", plan.value()), e.str());
+    return a;
   }
 
   Result<Program> PutProgram(PlanId plan, ProgramFormat format,
                              const std::string& content) override {
-    return Write([&](WriteCtx& w) {
-      const std::string what = "plan " + std::to_string(plan.value());
-      bool approved = false;
-      {
-        Statement s = w.c.Prepare(
-            "SELECT EXISTS (SELECT 1 FROM approvals WHERE plan_id = p.id) FROM plans p WHERE "
-            "p.id = ?");
-        s.Bind(1, plan.value());
-        if (!s.Step()) Fail(ErrorCode::kNotFound, what + " does not exist");
-        approved = s.Int(0) != 0;
-      }
-      const std::string hash = Sha256Hex(content);
-      {
-        Statement s = w.c.Prepare(std::string("SELECT ") + kProgramCols +
-                                  " FROM programs pr WHERE pr.plan_id = ? AND pr.format = ?");
-        s.Bind(1, plan.value()).Bind(2, ToString(format));
-        if (s.Step()) {
-          Program existing = ReadProgram(s);
-          if (existing.content_hash == hash) return existing;
-          if (approved) {
-            Fail(ErrorCode::kConflict, what + " is approved; its " +
-                                           std::string(ToString(format)) +
-                                           " program is immutable");
-          }
+    return Write([&](WriteCtx& w) { return PutProgramInTx(w, plan, format, content); });
+  }
+
+  Program PutProgramInTx(WriteCtx& w, PlanId plan, ProgramFormat format,
+                         const std::string& content) {
+    const std::string what = "plan " + std::to_string(plan.value());
+    bool approved = false;
+    {
+      Statement s = w.c.Prepare(
+          "SELECT EXISTS (SELECT 1 FROM approvals WHERE plan_id = p.id) FROM plans p WHERE "
+          "p.id = ?");
+      s.Bind(1, plan.value());
+      if (!s.Step()) Fail(ErrorCode::kNotFound, what + " does not exist");
+      approved = s.Int(0) != 0;
+    }
+    const std::string hash = Sha256Hex(content);
+    {
+      Statement s = w.c.Prepare(std::string("SELECT ") + kProgramCols +
+                                " FROM programs pr WHERE pr.plan_id = ? AND pr.format = ?");
+      s.Bind(1, plan.value()).Bind(2, ToString(format));
+      if (s.Step()) {
+        Program existing = ReadProgram(s);
+        if (existing.content_hash == hash) return existing;
+        if (approved) {
+          Fail(ErrorCode::kConflict, what + " is approved; its " +
+                                         std::string(ToString(format)) +
+                                         " program is immutable");
         }
       }
-      w.c.Prepare("DELETE FROM programs WHERE plan_id = ? AND format = ?")
-          .Bind(1, plan.value())
-          .Bind(2, ToString(format))
-          .Run();
-      w.c.Prepare(
-             "INSERT INTO programs(plan_id, format, content_hash, content, created_at_ms) "
-             "VALUES (?, ?, ?, ?, ?)")
-          .Bind(1, plan.value())
-          .Bind(2, ToString(format))
-          .Bind(3, hash)
-          .Bind(4, content)
-          .Bind(5, Ms(w.now))
-          .Run();
-      return Program{ProgramId(w.c.LastInsertRowId()), plan, format, hash, content, w.now};
-    });
+    }
+    w.c.Prepare("DELETE FROM programs WHERE plan_id = ? AND format = ?")
+        .Bind(1, plan.value())
+        .Bind(2, ToString(format))
+        .Run();
+    w.c.Prepare(
+           "INSERT INTO programs(plan_id, format, content_hash, content, created_at_ms) "
+           "VALUES (?, ?, ?, ?, ?)")
+        .Bind(1, plan.value())
+        .Bind(2, ToString(format))
+        .Bind(3, hash)
+        .Bind(4, content)
+        .Bind(5, Ms(w.now))
+        .Run();
+    return Program{ProgramId(w.c.LastInsertRowId()), plan, format, hash, content, w.now};
   }
 
   Result<Program> GetProgram(PlanId plan, ProgramFormat format) override {
@@ -1183,7 +1293,8 @@ class SqliteStore final : public Store {
           std::string("SELECT ") + kProgramCols +
           " FROM approvals a JOIN programs pr ON pr.plan_id = a.plan_id AND pr.format = ? "
           "WHERE NOT EXISTS (SELECT 1 FROM executions e JOIN programs p2 ON p2.id = "
-          "e.program_id WHERE p2.plan_id = a.plan_id AND e.state IN ('running', 'succeeded')) "
+          "e.program_id WHERE p2.plan_id = a.plan_id AND (e.state IN ('running', 'succeeded') "
+          "OR e.superseded_by_plan_id IS NOT NULL)) "
           "ORDER BY a.approved_at_ms, a.id LIMIT 1");
       s.Bind(1, ToString(format));
       if (!s.Step()) return std::nullopt;
@@ -1224,7 +1335,9 @@ class SqliteStore final : public Store {
         if (s.Step()) {
           Fail(ErrorCode::kConflict, "cell " + std::to_string(cell.value()) +
                                          " is already running execution " +
-                                         std::to_string(s.Int(0)));
+                                         std::to_string(s.Int(0)) +
+                                         " (a paused execution counts until it resumes, fails "
+                                         "or is superseded by an approved replan)");
         }
       }
       w.c.Prepare(
@@ -1287,19 +1400,22 @@ class SqliteStore final : public Store {
                                   std::to_string(ev.cell_seq) + ", " +
                                   std::string(ToString(ev.kind)) + ")";
         if (ev.cell_seq < 1) Fail(ErrorCode::kInvalidArgument, where + ": cell_seq must be >= 1");
-        const bool bar_event = ev.kind != CellEventKind::kExecutionSucceeded &&
-                               ev.kind != CellEventKind::kExecutionFailed;
-        // A known cell_seq: a resend. It must be the same event.
+        const bool has_bar = CellEventNeedsBar(ev.kind) ||
+                             (CellEventMayHaveBar(ev.kind) && ev.bar.value() >= 0);
+        // -1: the event names no bar (bar ids are >= 0).
+        const std::int64_t bar_or_none = has_bar ? ev.bar.value() : -1;
+        const std::int64_t tie_or_none = ev.tie ? ev.tie->value() : -1;
+        // A known cell_seq: a resend. It must be the same event (older kind names count as the
+        // same kind).
         {
           Statement s = w.c.Prepare(
               "SELECT kind, bar_id, tie_id FROM cell_events WHERE execution_id = ? AND "
               "cell_seq = ?");
           s.Bind(1, execution.value()).Bind(2, ev.cell_seq);
           if (s.Step()) {
-            const bool same = s.Text(0) == ToString(ev.kind) &&
-                              (!bar_event || s.OptInt(1) == ev.bar.value()) &&
-                              s.OptInt(2) == (ev.tie ? std::optional<std::int64_t>(ev.tie->value())
-                                                     : std::nullopt);
+            const bool same = ParseCellEventKind(s.Text(0)) == ev.kind &&
+                              s.OptInt(1).value_or(-1) == bar_or_none &&
+                              s.OptInt(2).value_or(-1) == tie_or_none;
             if (!same) {
               Fail(ErrorCode::kConflict,
                    where + ": cell_seq " + std::to_string(ev.cell_seq) +
@@ -1312,35 +1428,144 @@ class SqliteStore final : public Store {
         if (!in_batch.insert(ev.cell_seq).second) {
           Fail(ErrorCode::kInvalidArgument, where + ": cell_seq repeated within the batch");
         }
-        if (ex.state != ExecutionState::kRunning) {
+        const bool open =
+            ex.state == ExecutionState::kRunning || ex.state == ExecutionState::kPaused;
+        if (!open) {
           Fail(ErrorCode::kInvalidState, where + ": execution " +
                                              std::to_string(execution.value()) + " is " +
                                              std::string(ToString(ex.state)));
         }
+        const bool paused = ex.state == ExecutionState::kPaused;
+        const bool allowed_while_paused =
+            CellEventPauses(ev.kind) || ev.kind == CellEventKind::kResumed ||
+            ev.kind == CellEventKind::kExecutionFailed || ev.kind == CellEventKind::kBarFailed;
+        if (paused && !allowed_while_paused) {
+          const ExecutionPause& p = *ex.pause;
+          std::string at = p.kind + " (cell_seq " + std::to_string(p.cell_seq);
+          if (p.bar) at += ", bar " + std::to_string(p.bar->value());
+          if (p.tie) at += ", tie " + std::to_string(p.tie->value());
+          at += ": " + p.message + ")";
+          Fail(ErrorCode::kInvalidArgument, where + ": execution " +
+                                                std::to_string(execution.value()) +
+                                                " is paused by " + at +
+                                                "; the cell must send resumed first");
+        }
+        const bool needs_reason = ev.kind == CellEventKind::kTieFailed ||
+                                  ev.kind == CellEventKind::kBarFailed ||
+                                  ev.kind == CellEventKind::kFault ||
+                                  ev.kind == CellEventKind::kExecutionFailed;
+        if (needs_reason && ev.reason.empty()) {
+          Fail(ErrorCode::kInvalidArgument, where + ": a reason (message) is required");
+        }
+        if (ev.kind == CellEventKind::kTieFailed && !ev.tie) {
+          Fail(ErrorCode::kInvalidArgument, where + ": a tie id is required");
+        }
         EventSeq seq;
-        if (bar_event) {
-          seq = ApplyBarEvent(w, ex, ev, where);
-        } else {
-          if (ev.kind == CellEventKind::kExecutionFailed && ev.reason.empty()) {
-            Fail(ErrorCode::kInvalidArgument, where + ": a reason is required");
+        if (has_bar) seq = ApplyBarEvent(w, ex, ev, where);
+        switch (ev.kind) {
+          case CellEventKind::kProgramAccepted: {
+            if (ex.accepted_at) {
+              Fail(ErrorCode::kInvalidArgument,
+                   where + ": execution " + std::to_string(execution.value()) +
+                       " was already accepted at " + std::to_string(Ms(*ex.accepted_at)) + " ms");
+            }
+            ex.accepted_at = w.now;
+            w.c.Prepare("UPDATE executions SET accepted_at_ms = ? WHERE id = ?")
+                .Bind(1, Ms(w.now))
+                .Bind(2, execution.value())
+                .Run();
+            seq = w.Append("execution", EntityOf("execution", execution.value()),
+                           Json()
+                               .Add("type", "execution.accepted")
+                               .Add("execution_id", execution.value())
+                               .Add("cage_version_id", ex.cage_version.value())
+                               .Add("cell_seq", ev.cell_seq)
+                               .str());
+            break;
           }
-          ex.state = ev.kind == CellEventKind::kExecutionSucceeded ? ExecutionState::kSucceeded
-                                                                   : ExecutionState::kFailed;
-          w.c.Prepare(
-                 "UPDATE executions SET state = ?, error = ?, finished_at_ms = ? WHERE id = ?")
-              .Bind(1, ToString(ex.state))
-              .Bind(2, ev.reason)
-              .Bind(3, Ms(w.now))
-              .Bind(4, execution.value())
-              .Run();
-          Json p;
-          p.Add("type", ex.state == ExecutionState::kSucceeded ? "execution.succeeded"
-                                                               : "execution.failed")
-              .Add("execution_id", execution.value())
-              .Add("cage_version_id", ex.cage_version.value())
-              .Add("cell_seq", ev.cell_seq);
-          if (!ev.reason.empty()) p.Add("reason", ev.reason);
-          seq = w.Append("execution", EntityOf("execution", execution.value()), p.str());
+          case CellEventKind::kTieFailed:
+          case CellEventKind::kFault:
+          case CellEventKind::kEstop: {
+            ExecutionPause p;
+            p.kind = std::string(ToString(ev.kind));
+            p.cell_seq = ev.cell_seq;
+            if (has_bar) p.bar = ev.bar;
+            p.tie = ev.tie;
+            p.message = ev.reason.empty() ? std::string("emergency stop") : ev.reason;
+            p.at = w.now;
+            w.c.Prepare(
+                   "UPDATE executions SET paused = 1, pause_kind = ?, pause_cell_seq = ?, "
+                   "pause_bar_id = ?, pause_tie_id = ?, pause_message = ?, paused_at_ms = ? "
+                   "WHERE id = ?")
+                .Bind(1, p.kind)
+                .Bind(2, p.cell_seq)
+                .Bind(3, NoneIfNegative(bar_or_none))
+                .Bind(4, NoneIfNegative(tie_or_none))
+                .Bind(5, p.message)
+                .Bind(6, Ms(w.now))
+                .Bind(7, execution.value())
+                .Run();
+            Json j;
+            j.Add("type", "execution.paused")
+                .Add("execution_id", execution.value())
+                .Add("cage_version_id", ex.cage_version.value())
+                .Add("cell_seq", ev.cell_seq)
+                .Add("kind", p.kind)
+                .Add("message", p.message);
+            if (p.bar) j.Add("bar_id", p.bar->value());
+            if (p.tie) j.Add("tie_id", p.tie->value());
+            seq = w.Append("execution", EntityOf("execution", execution.value()), j.str());
+            ex.state = ExecutionState::kPaused;
+            ex.pause = std::move(p);
+            break;
+          }
+          case CellEventKind::kResumed: {
+            if (!paused) {
+              Fail(ErrorCode::kInvalidArgument, where + ": execution " +
+                                                    std::to_string(execution.value()) +
+                                                    " is not paused");
+            }
+            w.c.Prepare(
+                   "UPDATE executions SET paused = 0, pause_kind = '', pause_cell_seq = NULL, "
+                   "pause_bar_id = NULL, pause_tie_id = NULL, pause_message = '', paused_at_ms "
+                   "= NULL WHERE id = ?")
+                .Bind(1, execution.value())
+                .Run();
+            Json j;
+            j.Add("type", "execution.resumed")
+                .Add("execution_id", execution.value())
+                .Add("cage_version_id", ex.cage_version.value())
+                .Add("cell_seq", ev.cell_seq)
+                .Add("paused_by", ex.pause->kind);
+            seq = w.Append("execution", EntityOf("execution", execution.value()), j.str());
+            ex.state = ExecutionState::kRunning;
+            ex.pause.reset();
+            break;
+          }
+          case CellEventKind::kExecutionSucceeded:
+          case CellEventKind::kExecutionFailed: {
+            ex.state = ev.kind == CellEventKind::kExecutionSucceeded ? ExecutionState::kSucceeded
+                                                                     : ExecutionState::kFailed;
+            w.c.Prepare(
+                   "UPDATE executions SET state = ?, error = ?, finished_at_ms = ?, paused = 0 "
+                   "WHERE id = ?")
+                .Bind(1, ToString(ex.state))
+                .Bind(2, ev.reason)
+                .Bind(3, Ms(w.now))
+                .Bind(4, execution.value())
+                .Run();
+            Json p;
+            p.Add("type", ex.state == ExecutionState::kSucceeded ? "execution.succeeded"
+                                                                 : "execution.failed")
+                .Add("execution_id", execution.value())
+                .Add("cage_version_id", ex.cage_version.value())
+                .Add("cell_seq", ev.cell_seq);
+            if (!ev.reason.empty()) p.Add("reason", ev.reason);
+            seq = w.Append("execution", EntityOf("execution", execution.value()), p.str());
+            break;
+          }
+          default:
+            break;  // bar events: applied above
         }
         w.c.Prepare(
                "INSERT INTO cell_events(execution_id, cell_seq, kind, bar_id, tie_id, reason, "
@@ -1348,8 +1573,8 @@ class SqliteStore final : public Store {
             .Bind(1, execution.value())
             .Bind(2, ev.cell_seq)
             .Bind(3, ToString(ev.kind))
-            .Bind(4, bar_event ? std::optional<std::int64_t>(ev.bar.value()) : std::nullopt)
-            .Bind(5, ev.tie ? std::optional<std::int64_t>(ev.tie->value()) : std::nullopt)
+            .Bind(4, NoneIfNegative(bar_or_none))
+            .Bind(5, NoneIfNegative(tie_or_none))
             .Bind(6, ev.reason)
             .Bind(7, ev.payload)
             .Bind(8, seq.value())
@@ -1375,10 +1600,12 @@ class SqliteStore final : public Store {
     BarState state;
     int done = 0;
     int total = 0;
+    std::string reason;
     {
       Statement s = w.c.Prepare(
-          "SELECT b.state, b.ties_done, b.ties_total FROM bar_status b JOIN plan_bars pb ON "
-          "pb.plan_id = ? AND pb.bar_id = b.bar_id WHERE b.cage_version_id = ? AND b.bar_id = ?");
+          "SELECT b.state, b.ties_done, b.ties_total, b.failure_reason FROM bar_status b JOIN "
+          "plan_bars pb ON pb.plan_id = ? AND pb.bar_id = b.bar_id WHERE b.cage_version_id = ? "
+          "AND b.bar_id = ?");
       s.Bind(1, ex.plan.value()).Bind(2, ex.cage_version.value()).Bind(3, ev.bar.value());
       if (!s.Step()) {
         Fail(ErrorCode::kInvalidArgument, where + ": bar " + std::to_string(ev.bar.value()) +
@@ -1388,6 +1615,7 @@ class SqliteStore final : public Store {
       state = ParseBarState(s.Text(0)).value_or(BarState::kPlanned);
       done = static_cast<int>(s.Int(1));
       total = static_cast<int>(s.Int(2));
+      reason = s.Text(3);
     }
     auto refuse = [&] {
       Fail(ErrorCode::kInvalidArgument, where + ": bar " + std::to_string(ev.bar.value()) +
@@ -1395,20 +1623,29 @@ class SqliteStore final : public Store {
                                             ", which does not allow " +
                                             std::string(ToString(ev.kind)));
     };
-    std::string reason;
+    auto in = [&](std::initializer_list<BarState> allowed) {
+      for (BarState a : allowed) {
+        if (state == a) return true;
+      }
+      return false;
+    };
     switch (ev.kind) {
+      case CellEventKind::kBarRequested:
+        if (!in({BarState::kApproved, BarState::kFailed})) refuse();
+        state = BarState::kRequested;
+        break;
       case CellEventKind::kBarPicked:
-        if (state != BarState::kApproved && state != BarState::kFailed) refuse();
+        if (!in({BarState::kApproved, BarState::kRequested, BarState::kFailed})) refuse();
         state = BarState::kPicked;
         done = 0;
         break;
       case CellEventKind::kBarPlaced:
-        if (state != BarState::kPicked) refuse();
+        if (!in({BarState::kPicked, BarState::kFailed})) refuse();
         state = BarState::kPlaced;
         break;
       case CellEventKind::kTieDone:
         if (!ev.tie) Fail(ErrorCode::kInvalidArgument, where + ": a tie id is required");
-        if (state != BarState::kPlaced && state != BarState::kTying) refuse();
+        if (!in({BarState::kPlaced, BarState::kTying, BarState::kFailed})) refuse();
         if (done >= total) {
           Fail(ErrorCode::kInvalidArgument, where + ": bar " + std::to_string(ev.bar.value()) +
                                                 " has all its " + std::to_string(total) +
@@ -1417,20 +1654,35 @@ class SqliteStore final : public Store {
         ++done;
         state = done == total ? BarState::kTied : BarState::kTying;
         break;
+      case CellEventKind::kTieFailed:
+        if (!in({BarState::kPlaced, BarState::kTying, BarState::kFailed})) refuse();
+        state = BarState::kFailed;
+        break;
       case CellEventKind::kBarTied:
-        if (state != BarState::kPlaced && state != BarState::kTying) refuse();
+        if (!in({BarState::kPlaced, BarState::kTying, BarState::kFailed})) refuse();
         done = total;
         state = BarState::kTied;
         break;
       case CellEventKind::kBarFailed:
-        if (ev.reason.empty()) Fail(ErrorCode::kInvalidArgument, where + ": a reason is required");
-        if (state == BarState::kPlanned || state == BarState::kTied) refuse();
+      case CellEventKind::kFault:
+        if (state == BarState::kPlanned) refuse();
+        if (ev.kind == CellEventKind::kBarFailed && state == BarState::kTied) refuse();
         state = BarState::kFailed;
-        reason = ev.reason;
         break;
+      case CellEventKind::kEstop:
+        break;  // names where the stop happened; the bar is unchanged
       default:
         refuse();
     }
+    // A failing event says why; any other event keeps the reason of a bar that stays failed.
+    if (ev.kind == CellEventKind::kTieFailed) {
+      reason = "tie " + std::to_string(ev.tie->value()) + " failed: " + ev.reason;
+    } else if (ev.kind == CellEventKind::kFault) {
+      reason = "fault: " + ev.reason;
+    } else if (ev.kind == CellEventKind::kBarFailed) {
+      reason = ev.reason;
+    }
+    if (state != BarState::kFailed) reason.clear();
     w.c.Prepare(
            "UPDATE bar_status SET state = ?, ties_done = ?, failure_reason = ?, execution_id = ?, "
            "updated_at_ms = ? WHERE cage_version_id = ? AND bar_id = ?")

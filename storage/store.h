@@ -112,8 +112,17 @@ class Store {
   // the plan is not approved yet; then records who and when, moves its planned bars to approved
   // and appends a "plan" event. kStale on a hash mismatch, kConflict when already approved (the
   // message says by whom), kNotFound if absent, kInvalidArgument for an empty `who`.
+  // A replan (NewPlan::replans_execution): its execution must be paused or failed (kInvalidState
+  // otherwise, e.g. the cell resumed it); it ends as cancelled with superseded_by = this plan, and
+  // the plan's bars become approved for it whatever their state (they are the bars not yet tied).
   virtual Result<Approval> ApprovePlan(PlanId plan, const std::string& expected_hash,
                                        const std::string& who) = 0;
+  // ApprovePlan and PutProgram of every one of `programs` in ONE transaction: either the plan is
+  // approved with all of them stored, or nothing is written (a failing program store, e.g. an
+  // approved program of the same format with other content, fails the approval).
+  virtual Result<Approval> ApprovePlanWithPrograms(PlanId plan, const std::string& expected_hash,
+                                                   const std::string& who,
+                                                   const std::vector<NewProgram>& programs) = 0;
   // Stores a plan's program in one format. Storing the same content again returns the existing
   // row; different content replaces it while the plan is unapproved and is kConflict once it is
   // approved (an approved program is immutable).
@@ -121,22 +130,25 @@ class Store {
                                      const std::string& content) = 0;
   virtual Result<Program> GetProgram(PlanId plan, ProgramFormat format) = 0;  // kNotFound
   // The next program for `cell` in `format`: the oldest approved plan that has a program in that
-  // format and no running or succeeded execution. nullopt when there is none.
+  // format and no running, paused or succeeded execution and that was not superseded by a replan
+  // (a superseded execution's plan is not handed out again). nullopt when there is none.
   virtual Result<std::optional<Program>> NextProgramForCell(CellId cell, ProgramFormat format) = 0;
 
   // ---- executions and the digital twin -------------------------------------------------------
   // Starts executing `program` on `cell`: a new build, so the twin rows of the plan's bars go back
   // to approved (ties_done 0). kInvalidState if its plan is not approved, kConflict if
-  // the cell already runs an execution, kNotFound for an unknown program or cell. Appends an
+  // the cell already runs (or has paused) an execution, kNotFound for an unknown program or cell. Appends an
   // "execution" event.
   virtual Result<Execution> StartExecution(ProgramId program, CellId cell) = 0;
   virtual Result<Execution> GetExecution(ExecutionId execution) = 0;  // kNotFound if absent
   // Applies a batch of cell events in one transaction: an event whose cell_seq was seen for this
   // execution is a duplicate (acknowledged, not applied; kConflict if it differs from the first
-  // one); each new one updates the twin and appends a "twin" or "execution" event. All or
-  // nothing: kInvalidArgument names the first bad event (unknown bar, missing tie or reason,
-  // cell_seq < 1, a transition the twin does not allow), kInvalidState if the execution is
-  // finished and the batch holds new events.
+  // one); each new one updates the twin and appends a "twin" or "execution" event. A pausing
+  // event (tie_failed, fault, estop) pauses the execution with what happened and where; resumed
+  // continues it (docs/api.md "Cell events"). All or nothing: kInvalidArgument names the first
+  // bad event (unknown bar, missing tie or reason, cell_seq < 1, a transition the twin does not
+  // allow, a bar event or program_complete while paused, resumed while not paused), kInvalidState
+  // if the execution is finished and the batch holds new events.
   virtual Result<IngestResult> IngestCellEvents(ExecutionId execution,
                                                 const std::vector<CellEvent>& batch) = 0;
   // The twin of one cage version. kNotFound if the version does not exist.

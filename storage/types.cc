@@ -42,27 +42,40 @@ constexpr std::array<std::pair<ProgramFormat, std::string_view>, 3> kFormats = {
     {ProgramFormat::kRapid, "rapid"},
     {ProgramFormat::kBvbs, "bvbs"},
 }};
-constexpr std::array<std::pair<ExecutionState, std::string_view>, 4> kExecutionStates = {{
+constexpr std::array<std::pair<ExecutionState, std::string_view>, 5> kExecutionStates = {{
     {ExecutionState::kRunning, "running"},
+    {ExecutionState::kPaused, "paused"},
     {ExecutionState::kSucceeded, "succeeded"},
     {ExecutionState::kFailed, "failed"},
     {ExecutionState::kCancelled, "cancelled"},
 }};
-constexpr std::array<std::pair<BarState, std::string_view>, 7> kBarStates = {{
+constexpr std::array<std::pair<BarState, std::string_view>, 8> kBarStates = {{
     {BarState::kPlanned, "planned"},
     {BarState::kApproved, "approved"},
+    {BarState::kRequested, "requested"},
     {BarState::kPicked, "picked"},
     {BarState::kPlaced, "placed"},
     {BarState::kTying, "tying"},
     {BarState::kTied, "tied"},
     {BarState::kFailed, "failed"},
 }};
-constexpr std::array<std::pair<CellEventKind, std::string_view>, 7> kCellEventKinds = {{
+// The current names first (ToString finds the first), then the older names.
+constexpr std::array<std::pair<CellEventKind, std::string_view>, 17> kCellEventKinds = {{
+    {CellEventKind::kProgramAccepted, "program_accepted"},
+    {CellEventKind::kBarRequested, "bar_requested"},
     {CellEventKind::kBarPicked, "bar_picked"},
     {CellEventKind::kBarPlaced, "bar_placed"},
+    {CellEventKind::kTieDone, "tie_made"},
+    {CellEventKind::kTieFailed, "tie_failed"},
+    {CellEventKind::kBarTied, "bar_done"},
+    {CellEventKind::kBarFailed, "bar_failed"},
+    {CellEventKind::kFault, "fault"},
+    {CellEventKind::kEstop, "estop"},
+    {CellEventKind::kResumed, "resumed"},
+    {CellEventKind::kExecutionSucceeded, "program_complete"},
+    {CellEventKind::kExecutionFailed, "program_failed"},
     {CellEventKind::kTieDone, "tie_done"},
     {CellEventKind::kBarTied, "bar_tied"},
-    {CellEventKind::kBarFailed, "bar_failed"},
     {CellEventKind::kExecutionSucceeded, "execution_succeeded"},
     {CellEventKind::kExecutionFailed, "execution_failed"},
 }};
@@ -109,6 +122,30 @@ std::optional<ExecutionState> ParseExecutionState(std::string_view n) {
 std::optional<BarState> ParseBarState(std::string_view n) { return Parse(kBarStates, n); }
 std::optional<CellEventKind> ParseCellEventKind(std::string_view n) {
   return Parse(kCellEventKinds, n);
+}
+
+bool CellEventNeedsBar(CellEventKind kind) {
+  switch (kind) {
+    case CellEventKind::kBarRequested:
+    case CellEventKind::kBarPicked:
+    case CellEventKind::kBarPlaced:
+    case CellEventKind::kTieDone:
+    case CellEventKind::kTieFailed:
+    case CellEventKind::kBarTied:
+    case CellEventKind::kBarFailed:
+      return true;
+    default:
+      return false;
+  }
+}
+
+bool CellEventMayHaveBar(CellEventKind kind) {
+  return CellEventNeedsBar(kind) || kind == CellEventKind::kFault || kind == CellEventKind::kEstop;
+}
+
+bool CellEventPauses(CellEventKind kind) {
+  return kind == CellEventKind::kTieFailed || kind == CellEventKind::kFault ||
+         kind == CellEventKind::kEstop;
 }
 
 }  // namespace rebarcell::storage

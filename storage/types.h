@@ -55,21 +55,37 @@ Clock SystemClock();
 enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
 enum class Role { kViewer, kEngineer, kCell };
 enum class ProgramFormat { kJson, kRapid, kBvbs };
-enum class ExecutionState { kRunning, kSucceeded, kFailed, kCancelled };
+// kPaused: still open (the cell's one open execution) but stopped by a failure (tie failed,
+// fault, e-stop) until the cell reports `resumed`; stored as state 'running' with paused = 1.
+enum class ExecutionState { kRunning, kPaused, kSucceeded, kFailed, kCancelled };
 // The digital twin's state of one bar: planned (a plan exists), approved (its plan is approved),
-// picked, placed (held in place), tying (ties_done of ties_total made), tied (all ties made),
-// failed (with a reason; a later pick retries it).
-enum class BarState { kPlanned, kApproved, kPicked, kPlaced, kTying, kTied, kFailed };
-// What a cell reports about a bar or about the execution as a whole.
+// requested (from the cut-and-bend machine), picked, placed (held in place), tying (ties_done of
+// ties_total made), tied (all ties made), failed (with a reason; a later event moves it on).
+enum class BarState { kPlanned, kApproved, kRequested, kPicked, kPlaced, kTying, kTied, kFailed };
+// What a cell reports about a bar or about the execution as a whole (docs/api.md "Cell
+// events"). ToString gives the current name; ParseCellEventKind also accepts the older names
+// tie_done, bar_tied, execution_succeeded, execution_failed.
 enum class CellEventKind {
+  kProgramAccepted,     // the cell checked the program and starts it (no bar)
+  kBarRequested,        // the bar was requested from the cut-and-bend machine
   kBarPicked,           // the bar was picked at the fixture
   kBarPlaced,           // the bar is held at its place in the cage
-  kTieDone,             // one tie of the bar was made (tie required)
-  kBarTied,             // all ties of the bar are made (sets ties_done = ties_total)
-  kBarFailed,           // the bar failed (reason required)
-  kExecutionSucceeded,  // the whole program was executed (no bar)
-  kExecutionFailed,     // the execution stopped (reason required; no bar)
+  kTieDone,             // "tie_made": one tie of the bar was made (tie required)
+  kTieFailed,           // a tie failed (bar, tie, reason required): pauses the execution
+  kBarTied,             // "bar_done": all ties of the bar are made (sets ties_done = ties_total)
+  kBarFailed,           // the bar failed (reason required); does not pause
+  kFault,               // a fault (reason required; bar and tie optional): pauses
+  kEstop,               // an emergency stop (bar, tie optional): pauses
+  kResumed,             // a paused execution continues (no bar)
+  kExecutionSucceeded,  // "program_complete": the whole program was executed (no bar)
+  kExecutionFailed,     // "program_failed": the execution stopped (reason required; no bar)
 };
+// Whether the kind is about one bar (bar required), may name a bar (fault, estop), or never
+// does (program_accepted, resumed, program_complete, program_failed).
+bool CellEventNeedsBar(CellEventKind kind);
+bool CellEventMayHaveBar(CellEventKind kind);
+// Whether the kind pauses the execution (tie_failed, fault, estop).
+bool CellEventPauses(CellEventKind kind);
 
 // Lower-case names: "queued", "running", ...; "viewer"; "json"; "bar_picked", "tie_done", ...
 std::string_view ToString(JobState state);
@@ -211,6 +227,15 @@ struct NewPlan {
   std::string document;       // the plan document (text, JSON); its SHA-256 is the content hash
   std::string report;         // the planning report (text, JSON)
   std::vector<PlannedBar> bars;
+  // A replan: the paused (or failed) execution whose remaining bars this plan covers. Approving
+  // the plan ends that execution (cancelled, superseded_by this plan).
+  std::optional<ExecutionId> replans_execution;
+};
+
+// A program to store with an approval (Store::ApprovePlanWithPrograms).
+struct NewProgram {
+  ProgramFormat format = ProgramFormat::kJson;
+  std::string content;
 };
 
 struct Approval {
@@ -232,6 +257,7 @@ struct Plan {
   std::string report;
   Timestamp created_at;
   std::optional<Approval> approval;
+  std::optional<ExecutionId> replans_execution;  // see NewPlan
 };
 
 struct Program {
@@ -244,6 +270,16 @@ struct Program {
 };
 
 // ---- executions and the digital twin ---------------------------------------------------------
+// Why an execution is paused: the failure event that paused it.
+struct ExecutionPause {
+  std::string kind;                 // "tie_failed", "fault", "estop"
+  std::int64_t cell_seq = 0;
+  std::optional<model::RebarId> bar;
+  std::optional<model::TieId> tie;
+  std::string message;
+  Timestamp at;
+};
+
 struct Execution {
   ExecutionId id;
   ProgramId program;
@@ -255,6 +291,9 @@ struct Execution {
   std::string error;
   Timestamp started_at;
   std::optional<Timestamp> finished_at;
+  std::optional<Timestamp> accepted_at;  // the cell's program_accepted
+  std::optional<ExecutionPause> pause;   // set exactly when state is kPaused
+  std::optional<PlanId> superseded_by;   // the approved replan that ended it
 };
 
 // One event as the cell sent it. `cell_seq` is the cell's own sequence number (>= 1), unique per
@@ -262,9 +301,11 @@ struct Execution {
 struct CellEvent {
   std::int64_t cell_seq = 0;
   CellEventKind kind = CellEventKind::kBarPicked;
-  model::RebarId bar;              // required for bar events, ignored for execution events
-  std::optional<model::TieId> tie;  // required for kTieDone
-  std::string reason;              // required for kBarFailed and kExecutionFailed
+  // Required for bar events, optional for fault / estop (invalid id = none), ignored otherwise.
+  model::RebarId bar;
+  std::optional<model::TieId> tie;  // required for kTieDone and kTieFailed
+  // Required for kTieFailed, kBarFailed, kFault and kExecutionFailed.
+  std::string reason;
   std::string payload;             // extra text from the cell (JSON), stored as given
 };
 

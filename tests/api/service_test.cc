@@ -221,42 +221,7 @@ TEST_F(ServiceTest, AnUnverifiedPlanCannotBeApproved) {
   EXPECT_TRUE(Json(Call("GET", base, viewer_))["approval"].is_null());
 }
 
-TEST_F(ServiceTest, ApprovalNeedsTheCurrentETag) {
-  const auto cage = MakeCage();
-  const auto plan = MakePlan(cage);
-  const std::string base = "/api/v1/plans/" + std::to_string(plan.id.value());
-  auto r = Call("GET", base, viewer_);
-  ASSERT_EQ(r.status, 200);
-  const std::string etag = Header(r, "ETag");
-  EXPECT_EQ(etag, "\"" + plan.content_hash + "\"");
-  EXPECT_EQ(Call("GET", base, viewer_, "", {{"If-None-Match", etag}}).status, 304);
-  r = Call("POST", base + "/approve", engineer_);
-  EXPECT_EQ(r.status, 428);
-  r = Call("POST", base + "/approve", engineer_, "", {{"If-Match", "\"not-the-hash\""}});
-  ASSERT_EQ(r.status, 412);
-  EXPECT_EQ(Json(r)["current_etag"], etag);
-  r = Call("POST", base + "/approve", engineer_, "", {{"If-Match", etag}});
-  ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(Json(r)["approval"]["plan_hash"], plan.content_hash);
-  const std::string approved_etag = Header(r, "ETag");
-  EXPECT_NE(approved_etag, etag);
-  // A second engineer with the ETag from before the approval: 412 saying who approved it.
-  r = Call("POST", base + "/approve", engineer_, "", {{"If-Match", etag}});
-  ASSERT_EQ(r.status, 412);
-  EXPECT_EQ(Json(r)["approval"]["approved_by"], Json(Call("GET", "/api/v1/session", engineer_))["name"]);
-  EXPECT_NE(Json(r)["detail"].get<std::string>().find("already approved by"), std::string::npos);
-  EXPECT_EQ(Call("POST", "/api/v1/plans/999/approve", engineer_, "", {{"If-Match", etag}}).status, 404);
-  // No program yet: 501 with a clear message; an unknown format: 400.
-  r = Call("GET", base + "/program?format=rapid", viewer_);
-  EXPECT_EQ(r.status, 501);
-  EXPECT_NE(Json(r)["detail"].get<std::string>().find("exporters"), std::string::npos);
-  EXPECT_EQ(Call("GET", base + "/program?format=gcode", viewer_).status, 400);
-  // The cage has an approved plan: it cannot be deleted.
-  EXPECT_EQ(Call("DELETE", "/api/v1/cages/" + std::to_string(cage.id.value()), engineer_).status, 409);
-  const auto other = MakeCage();
-  EXPECT_EQ(Call("DELETE", "/api/v1/cages/" + std::to_string(other.id.value()), engineer_).status, 204);
-  EXPECT_EQ(Call("GET", "/api/v1/cages/" + std::to_string(other.id.value()), viewer_).status, 404);
-}
+// Approval with ETags on a real plan (approval generates the programs): programs_test.cc.
 
 TEST_F(ServiceTest, CellPullsProgramExecutesAndTheTwinFollowsWithoutDoubleApplying) {
   const auto cage = MakeCage(2);

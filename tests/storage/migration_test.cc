@@ -53,6 +53,18 @@ void SeedAtVersion(Connection& c, int k) {
     c.Exec("INSERT INTO plan_bars(plan_id, bar_id, ties_total) VALUES (1, 0, 1), (1, 1, 1)");
     c.Exec("INSERT INTO bar_status(cage_version_id, bar_id, state, ties_total, plan_id, "
            "updated_at_ms) VALUES (1, 0, 'planned', 1, 1, 1000), (1, 1, 'planned', 1, 1, 1000)");
+    // An approved plan with a program, an execution running on it and one applied cell event
+    // (with the kind's name of version 2): migration 3 rebuilds bar_status and cell_events.
+    c.Exec("INSERT INTO approvals(plan_id, plan_hash, approved_by, approved_at_ms) VALUES (1, '" +
+           Sha256Hex("plan doc") + "', 'eng', 1000)");
+    c.Exec("INSERT INTO programs(id, plan_id, format, content_hash, content, created_at_ms) VALUES "
+           "(1, 1, 'json', '" + Sha256Hex("{}") + "', '{}', 1000)");
+    c.Exec("INSERT INTO executions(id, program_id, cell_id, state, last_cell_seq, started_at_ms) "
+           "VALUES (1, 1, 1, 'running', 1, 1000)");
+    c.Exec("UPDATE bar_status SET state = 'tying', ties_done = 1, ties_total = 2, execution_id = 1 "
+           "WHERE bar_id = 1");
+    c.Exec("INSERT INTO cell_events(execution_id, cell_seq, kind, bar_id, tie_id, event_seq, "
+           "received_at_ms) VALUES (1, 1, 'tie_done', 1, 5, 2, 1000)");
   }
 }
 
@@ -79,7 +91,31 @@ void ExpectSeededRows(Store& store, int k) {
   if (k >= 2) {
     auto plan = store.GetPlan(PlanId(1)).value();
     EXPECT_EQ(plan.document, "plan doc");
-    EXPECT_EQ(store.GetTwin(CageVersionId(1))->bars.size(), 2u);
+    auto twin = store.GetTwin(CageVersionId(1)).value();
+    ASSERT_EQ(twin.bars.size(), 2u);
+    EXPECT_EQ(twin.bars[1].state, BarState::kTying);
+    EXPECT_EQ(twin.bars[1].ties_done, 1);
+    auto ex = store.GetExecution(ExecutionId(1)).value();
+    EXPECT_EQ(ex.state, ExecutionState::kRunning);
+    EXPECT_FALSE(ex.pause.has_value());
+    EXPECT_FALSE(ex.superseded_by.has_value());
+    // The old event is still recognised as a resend (its kind under the name of version 2).
+    CellEvent resend;
+    resend.cell_seq = 1;
+    resend.kind = CellEventKind::kTieDone;
+    resend.bar = model::RebarId(1);
+    resend.tie = model::TieId(5);
+    auto ingested = store.IngestCellEvents(ExecutionId(1), {resend}).value();
+    EXPECT_EQ(ingested.duplicates, std::vector<std::int64_t>{1});
+    EXPECT_TRUE(ingested.applied.empty());
+    // The kinds of version 3 apply to old rows: a tie failure pauses it.
+    CellEvent failed = resend;
+    failed.cell_seq = 2;
+    failed.kind = CellEventKind::kTieFailed;
+    failed.tie = model::TieId(6);
+    failed.reason = "wire jammed";
+    ASSERT_TRUE(store.IngestCellEvents(ExecutionId(1), {failed}).ok());
+    EXPECT_EQ(store.GetExecution(ExecutionId(1))->state, ExecutionState::kPaused);
   }
 }
 
