@@ -70,6 +70,7 @@ function applyRole() {
     node.hidden = state.role !== 'engineer';
   }
   $('plan-cancel').hidden = $('plan-cancel').hidden || state.role !== 'engineer';
+  $('replan').hidden = !(state.role === 'engineer' && ['paused', 'failed'].includes(state.twin?.execution?.state));
   $('signed-out').hidden = state.role !== null;
 }
 

@@ -53,17 +53,14 @@ export function buildTimeline(doc) {
         if (ph === 'placed' && !entry.X_placed && wp.bar) entry.X_placed = wp.bar;
       }
     }
-    // Where the tying tool is at each tie: the waypoint of the tie segment's dwell.
-    for (const seg of segments) {
-      if (seg.kind !== 'tie' || seg.tie_id === null || seg.tie_id === undefined) continue;
-      const ev = (b.tie_events || []).find((e) => e.tie_id === seg.tie_id);
-      const wps = seg.waypoints || [];
-      const dw = Number.isInteger(seg.dwell_waypoint) ? wps[seg.dwell_waypoint] : wps[wps.length - 1];
+    // Where the tying tool is at each tie: the dwell waypoint of the tie's segments (a tie is
+    // a move in, the dwell, a move out: three `tie` segments with its id, one with the dwell).
+    // It is made when the dwell ends (tie_events: t_s + dwell_s).
+    for (const ev of b.tie_events || []) {
+      const seg = segments.find((x) => x.kind === 'tie' && x.tie_id === ev.tie_id && Number.isInteger(x.dwell_waypoint));
+      const dw = seg?.waypoints?.[seg.dwell_waypoint];
       if (!dw) continue;
-      entry.ties.push({
-        tie: seg.tie_id, robot: seg.robot,
-        t: offset + (ev ? ev.t_s + ev.dwell_s : dw.t_s + (seg.dwell_s || 0)), q: dw.q,
-      });
+      entry.ties.push({ tie: ev.tie_id, robot: seg.robot, t: offset + ev.t_s + ev.dwell_s, q: dw.q });
     }
     entry.end = offset + last;
     offset = entry.end + BAR_GAP_S;

@@ -336,8 +336,8 @@ export class CellView {
     this.tieTimes = [];
     if (!ties.length || !this.prepared) return;
     const sorted = [...ties].sort((a, b) => a.t - b.t);
-    const mesh = new THREE.InstancedMesh(new THREE.SphereGeometry(0.012, 10, 8),
-      new THREE.MeshStandardMaterial({ color: 0xf472b6, emissive: 0x831843 }), sorted.length);
+    const mesh = new THREE.InstancedMesh(new THREE.SphereGeometry(0.018, 12, 10),
+      new THREE.MeshStandardMaterial({ color: 0xff4fd8, emissive: 0x9d174d }), sorted.length);
     const m = new THREE.Matrix4();
     sorted.forEach((tie, i) => {
       const r = (tie.robot ?? 2) - 1;
@@ -347,6 +347,7 @@ export class CellView {
     });
     mesh.instanceMatrix.needsUpdate = true;
     mesh.count = 0;
+    mesh.frustumCulled = false;  // its bounds change with the count
     mesh.raycast = () => {};
     this.tieMesh = mesh;
     this.tieTimes = sorted.map((x) => x.t);
@@ -379,19 +380,17 @@ export class CellView {
 
   // Frames the cage (else the cell): looks at it from the front-left and above, across its
   // longest horizontal extent, from just far enough that every corner of its box is in view.
-  // `what`: 'cage' (default; the cell when there is no cage) or 'work' (the cage and the robots
-  // and fixture around it: for playback).
+  // `what`: 'cage' (default; the cell when there is no cage) or 'work' (the cage and the arms
+  // around it: for playback).
   fitToView(what = 'cage') {
     this.invalidate();
     const target = this.cageGroup.children.length ? this.cageGroup : this.cellGroup;
     const box = new THREE.Box3().setFromObject(target);
     if (what === 'work' && this.prepared) {
-      // The robots as they stand now, and the fixture where the bars come from.
+      // The arms as they stand now (at home they are near the fixture the bars come from).
       for (const r of this.robots) {
         for (const [name, g] of Object.entries(r.frames)) if (name !== 'bridge' && name !== 'gantry') box.expandByObject(g);
       }
-      const f = this.prepared.cell.fixture?.pose?.xyz_m;
-      if (f) box.expandByPoint(new THREE.Vector3(...f));
     }
     if (box.isEmpty()) return;
     const center = box.getCenter(new THREE.Vector3());
@@ -417,7 +416,7 @@ export class CellView {
       const toward = p.dot(back);  // corners toward the camera need more room
       distance = Math.max(distance, Math.abs(p.dot(right)) / tanH + toward, Math.abs(p.dot(up)) / tanV + toward);
     }
-    distance *= 1.08;  // a margin around the cage
+    distance *= what === 'work' ? 0.8 : 1.08;  // a margin around the cage; the corner bound is loose for the arms' box
     this.controls.target.copy(center);
     this.camera.position.copy(center.clone().addScaledVector(back, distance));
     const extent = size.length();

@@ -3,10 +3,10 @@
 // flow saves a screenshot under build/test-artifacts/, checks that the 3D canvas is not blank and
 // fails on any console error it did not provoke on purpose.
 //
-// Approval and the live build need a plan that verifies. No whole reference cage plans
-// completely yet (helpers' STATUS.md: until "rc1 plans fully"), so these flows use subsets of rc1
-// (tests/fixtures.mjs): stirrups the real planner plans and verifies, pinned where they stand in
-// the whole rc1. When rc1 plans fully, they can use rc1 itself.
+// Approval and the live build need a plan that verifies. No reference cage plans completely (rc1
+// will not today: helpers' STATUS.md), so the live build uses the generated 7-bar mat `mini`
+// (plans and verifies completely, 11 ties) and approval uses subsets of rc1 (tests/fixtures.mjs:
+// stirrups the real planner plans and verifies, pinned where they stand in the whole rc1).
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import {
@@ -38,12 +38,10 @@ async function uploadSubset(marks, name) {
   return up.json;
 }
 
-// Plans a cage through the API and waits for the job: the plan (GET /plans/{id}).
-async function planThroughApi(cageId, seed = 1) {
-  const job = await api(server, 'POST', `/api/v1/cages/${cageId}/plans`, { body: { seed, threads: 1 } });
-  assert.equal(job.status, 202, job.text);
+// Waits for a planning job: its plan (GET /plans/{id}) with the ETag.
+async function waitForPlan(jobId) {
   for (;;) {
-    const j = await api(server, 'GET', `/api/v1/jobs/${job.json.id}`);
+    const j = await api(server, 'GET', `/api/v1/jobs/${jobId}`);
     if (j.json.state === 'succeeded') {
       const plan = await api(server, 'GET', `/api/v1/plans/${j.json.plan_id}`);
       return { ...plan.json, etag: plan.headers.get('etag') };
@@ -51,6 +49,13 @@ async function planThroughApi(cageId, seed = 1) {
     assert.ok(['queued', 'running'].includes(j.json.state), `planning job ${j.json.state}: ${j.json.error}`);
     await new Promise((r) => setTimeout(r, 200));
   }
+}
+
+// Plans a cage through the API (one thread) and waits for the job.
+async function planThroughApi(cageId, seed = 1) {
+  const job = await api(server, 'POST', `/api/v1/cages/${cageId}/plans`, { body: { seed, threads: 1 } });
+  assert.equal(job.status, 202, job.text);
+  return waitForPlan(job.json.id);
 }
 
 async function openCage(page, name) {
@@ -169,9 +174,15 @@ const barColour = (page, id) => page.evaluate((bar) => {
   return { status: b.status, rgb: [c.getX(b.start), c.getY(b.start), c.getZ(b.start)].map((v) => Math.round(v * 255)) };
 }, id);
 
-test('live build: a simulated cell posts events, the bars change colour, a fault pauses it, the stream catches up, replan the rest', async (t) => {
-  const cage = await uploadSubset(['D-2', 'D-3'], 'rc1-D-2-D-3');
-  const plan = await planThroughApi(cage.id);
+test('live build on mini: a simulated cell posts events, bars change colour as picked/placed/tied, a fault pauses it, the stream catches up, replan the rest', async (t) => {
+  // mini: the generated 7-bar mat that plans and verifies completely (helpers' STATUS.md).
+  const text = cli('cage', 'generate', 'mini');
+  const mini = JSON.parse(text);
+  const up = await api(server, 'POST', '/api/v1/cages?name=mini', { body: text });
+  assert.equal(up.status, 201, up.text);
+  const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`, { body: { seed: 1, threads: 2 } });
+  assert.equal(job.status, 202, job.text);
+  const plan = await waitForPlan(job.json.id);
   assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
   const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
   assert.equal(approved.status, 200, approved.text);
@@ -188,51 +199,64 @@ test('live build: a simulated cell posts events, the bars change colour, a fault
   const ex = await api(server, 'POST', '/api/v1/executions', { token: server.cell, body: { program_id: next.json.program_id } });
   assert.equal(ex.status, 201, ex.text);
   const execution = ex.json.id;
-  const [d2, d3] = idsOf(rc1, ['D-2', 'D-3']);
+  // The bars in installation order, with the ties each one gets (from the plan).
+  const order = plan.document.bars.map((b) => ({ id: b.bar_id, mark: b.mark, ties: b.tie_events.map((e) => e.tie_id) }));
+  const first = order[0];
+  const tied = order.find((b) => b.ties.length > 0);
+  const rest = order.filter((b) => b !== first && b !== tied);
 
   const page = await openDashboard(browser, server, server.engineer);
-  await openCage(page, 'rc1-D-2-D-3');
+  await openCage(page, 'mini');
   await page.click('#tabs button[data-tab="live"]');
   await page.waitForFunction(() => document.getElementById('stream-status').textContent === 'live');
-  const groupColour = await barColour(page, d2);
+  const approvedColour = await barColour(page, first.id);
   let seq = 0;
   const ev = (kind, extra = {}) => ({ cell_seq: ++seq, kind, ...extra });
-  await postEvents(execution, [ev('program_accepted'), ev('bar_requested', { bar: d2 }), ev('bar_picked', { bar: d2 })]);
-  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'picked', d2, { timeout: 15000 });
-  const picked = await barColour(page, d2);
-  assert.notDeepEqual(picked.rgb, groupColour.rgb, 'a picked bar looks as before');
-  assert.match(await page.locator(`#bar-table tbody tr[data-bar="${d2}"]`).textContent(), /picked/);
-  assert.match(await page.locator('#build-text').textContent(), /now: D-2 picked/);
+  const statusOf = (id, st) => page.waitForFunction(([i, s]) => window.rebarcell.view.bars.get(i).status === s, [id, st], { timeout: 15000 });
+  await postEvents(execution, [ev('program_accepted'), ev('bar_requested', { bar: first.id }), ev('bar_picked', { bar: first.id })]);
+  await statusOf(first.id, 'picked');
+  const picked = await barColour(page, first.id);
+  assert.notDeepEqual(picked.rgb, approvedColour.rgb, 'a picked bar looks as before');
+  assert.match(await page.locator(`#bar-table tbody tr[data-bar="${first.id}"]`).textContent(), /picked/);
+  assert.match(await page.locator('#build-text').textContent(), new RegExp(`now: ${first.mark} picked`));
   await screenshotAndCheckCanvas(page, 'e2e-live-picked');
-  await postEvents(execution, [ev('bar_placed', { bar: d2 })]);
-  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'placed', d2, { timeout: 15000 });
-  const placed = await barColour(page, d2);
+  await postEvents(execution, [ev('bar_placed', { bar: first.id })]);
+  await statusOf(first.id, 'placed');
+  const placed = await barColour(page, first.id);
   assert.notDeepEqual(placed.rgb, picked.rgb, 'a placed bar looks like a picked one');
-  await postEvents(execution, [ev('bar_done', { bar: d2 })]);
-  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'tied', d2, { timeout: 15000 });
-  const tied = await barColour(page, d2);
-  assert.notDeepEqual(tied.rgb, placed.rgb, 'a tied bar looks like a placed one');
-  assert.equal(await page.locator('#build-progress').evaluate((p) => p.value), 0.5);
-  assert.match(await page.locator('#build-text').textContent(), /1 of 2 bars tied/);
+  await postEvents(execution, [ev('bar_done', { bar: first.id })]);
+  await statusOf(first.id, 'tied');
+  assert.notDeepEqual((await barColour(page, first.id)).rgb, placed.rgb, 'a tied bar looks like a placed one');
+  // A bar with ties: tying while they are made, tied with the last one.
+  await postEvents(execution, [ev('bar_requested', { bar: tied.id }), ev('bar_picked', { bar: tied.id }), ev('bar_placed', { bar: tied.id }),
+    ev('tie_made', { bar: tied.id, tie: tied.ties[0] })]);
+  await statusOf(tied.id, 'tying');
+  assert.notDeepEqual((await barColour(page, tied.id)).rgb, placed.rgb, 'a bar being tied looks like a placed one');
+  await postEvents(execution, tied.ties.slice(1).map((tie) => ev('tie_made', { bar: tied.id, tie })));
+  await statusOf(tied.id, 'tied');
+  const tiesTotal = order.reduce((n, b) => n + b.ties.length, 0);
+  assert.match(await page.locator('#build-text').textContent(), new RegExp(`2 of ${order.length} bars tied, ${tied.ties.length} of ${tiesTotal} ties`));
+  assert.equal(await page.locator('#build-progress').evaluate((p) => p.value), 2 / order.length);
   // The stream drops; the cell goes on meanwhile; the view catches up from the last seq.
+  const next1 = rest[0];
   await page.evaluate(() => window.rebarcell.state.stream.drop());
   await page.waitForFunction(() => document.getElementById('stream-status').textContent !== 'live');
-  const whileAway = await postEvents(execution, [ev('bar_requested', { bar: d3 }), ev('bar_picked', { bar: d3 }), ev('bar_placed', { bar: d3 })]);
-  await page.waitForFunction((s) => window.rebarcell.state.stream.lastSeq >= s, whileAway.last_event_seq, { timeout: 30000 });
-  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'placed', d3, { timeout: 15000 });
+  const whileAway = await postEvents(execution, [ev('bar_requested', { bar: next1.id }), ev('bar_picked', { bar: next1.id }), ev('bar_placed', { bar: next1.id })]);
+  await page.waitForFunction((x) => window.rebarcell.state.stream.lastSeq >= x, whileAway.last_event_seq, { timeout: 30000 });
+  await statusOf(next1.id, 'placed');
   const logged = await page.evaluate(() => [...document.querySelectorAll('#event-log li')].map((li) => Number(li.dataset.seq)));
   assert.equal(new Set(logged).size, logged.length, 'an event was shown twice');
   // A fault: the bar is found displaced; the execution pauses; the banner says what and where.
-  await postEvents(execution, [ev('fault', { bar: d3, message: 'bar displaced by 14 mm' })]);
+  await postEvents(execution, [ev('fault', { bar: next1.id, message: 'bar displaced by 14 mm' })]);
   await page.waitForFunction(() => !document.getElementById('fault-banner').hidden, null, { timeout: 15000 });
   const banner = await page.locator('#fault-banner').textContent();
   assert.match(banner, /FAULT/);
-  assert.match(banner, /paused: fault at bar D-3: bar displaced by 14 mm/);
-  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'failed', d3);
+  assert.match(banner, new RegExp(`paused: fault at bar ${next1.mark}: bar displaced by 14 mm`));
+  await statusOf(next1.id, 'failed');
   assert.ok(await page.locator('#event-log li.fault').count() >= 1, 'the fault is not marked in the event log');
   const lit = await screenshotAndCheckCanvas(page, 'e2e-live-fault');
   assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
-  // Replan the rest: a new plan for D-3 only, flagged for a person; approved like any plan.
+  // Replan the rest: a new plan for the bars not tied, the displaced one flagged for a person.
   assert.equal(await page.locator('#replan').isVisible(), true);
   const openapi = (await api(server, 'GET', '/api/v1/openapi.json')).json;
   if (!openapi.paths['/api/v1/executions/{execution}/replan']) {
@@ -244,14 +268,16 @@ test('live build: a simulated cell posts events, the bars change colour, a fault
   await page.click('#replan');
   await page.waitForFunction(() => /Replanning the rest of execution/.test(document.getElementById('replan-result').textContent), null, { timeout: 15000 });
   await page.click('#tabs button[data-tab="plan"]');
-  await page.waitForFunction((id) => window.rebarcell.state.plan && window.rebarcell.state.plan.id !== id, plan.id, { timeout: 90000 });
+  await page.waitForFunction((id) => window.rebarcell.state.plan && window.rebarcell.state.plan.id !== id, plan.id, { timeout: 240000 });
   const replan = await page.evaluate(() => window.rebarcell.state.plan);
-  assert.deepEqual(replan.document.bars.map((b) => b.bar_id), [d3]);
-  assert.match(await page.locator('#plan-title').textContent(), /take D-3 \(failed: fault: bar displaced by 14 mm\) out of the cell/);
+  const remaining = order.filter((b) => b !== first && b !== tied).map((b) => b.id);
+  assert.deepEqual(replan.document.bars.map((b) => b.bar_id), remaining);
+  assert.match(await page.locator('#plan-title').textContent(), new RegExp(`take ${next1.mark} \\(failed: fault: bar displaced by 14 mm\\) out of the cell`));
   const shot = await screenshotAndCheckCanvas(page, 'e2e-live-replan');
   assert.ok(shot > 100, `the 3D canvas looks blank (${shot})`);
   assertConsole(page);
   await page.context().close();
+  assert.equal(order.length, mini.bars.length);
 });
 
 test('approve: a stale ETag fails and says who approved it meanwhile; the current one succeeds; approved is immutable', async () => {
