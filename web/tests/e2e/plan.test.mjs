@@ -326,7 +326,28 @@ test('approve: a stale ETag fails and says who approved it meanwhile; the curren
   await page.waitForFunction(() => (window.rebarcell.state.twin?.bars || []).every((x) => x.state === 'approved'));
   const lit = await screenshotAndCheckCanvas(page, 'e2e-approve-current');
   assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
-  // Chromium logs the 412 of the stale approval.
-  assertConsole(page, [/status of 412/]);
+  // The programs of the approved plan download (when the server makes them at approval).
+  const expected = [/status of 412/];  // Chromium logs the 412 of the stale approval
+  assert.equal(await page.locator('#dl-json').isEnabled(), true);
+  const prog = await api(server, 'GET', `/api/v1/plans/${planB.id}/program?format=json`);
+  if (prog.status === 200) {
+    for (const [fmt, ext] of [['json', 'json'], ['rapid', 'mod'], ['bvbs', 'abs']]) {
+      const want = fmt === 'json' ? prog : await api(server, 'GET', `/api/v1/plans/${planB.id}/program?format=${fmt}`);
+      assert.equal(want.status, 200, `${fmt}: ${want.text}`);
+      const [download] = await Promise.all([page.waitForEvent('download'), page.click(`#dl-${fmt}`)]);
+      assert.equal(download.suggestedFilename(), `plan-${planB.id}.${ext}`);
+      const chunks = [];
+      for await (const c of await download.createReadStream()) chunks.push(c);
+      assert.equal(Buffer.concat(chunks).toString('utf8'), want.text, `the downloaded ${fmt} program is not the server's`);
+    }
+  } else {
+    // Not made yet (501): the page says so instead of saving an error as a file.
+    assert.equal(prog.status, 501, prog.text);
+    await page.click('#dl-json');
+    await page.waitForFunction(() => /^json: /.test(document.getElementById('dl-status').textContent));
+    assert.match(await page.locator('#dl-status').textContent(), /^json: .+/);
+    expected.push(/status of 501/);
+  }
+  assertConsole(page, expected);
   await page.context().close();
 });
