@@ -16,7 +16,7 @@ const el = (tag, props = {}, ...children) => {
 const state = {
   role: null, cages: [], cursor: null, cage: null, geometry: null, twin: null,
   job: null, jobClock: null, jobFailures: null, plan: null, planEtag: null, timeline: null,
-  selectedBar: null, stream: null, tab: 'bars',
+  selectedBar: null, stream: null, tab: 'bars', cageTwins: new Map(), planningCages: new Set(),
 };
 
 const view = new CellView($('view3d'));
@@ -102,6 +102,8 @@ function clearSession() {
   state.stream?.close();
   state.stream = null;
   state.cages = [];
+  state.cageTwins.clear();
+  state.planningCages.clear();
   state.cursor = null;
   state.cage = null;
   state.geometry = null;
@@ -123,7 +125,34 @@ function clearSession() {
 
 // ---------- cages ----------
 
-function cageStatus(c) { return c.status || 'imported'; }
+// A cage's status in the list, from its twin (per-bar states of its latest version) and the
+// planning jobs the stream reported: imported, planning, planned, approved, building, built.
+function cageStatus(c) {
+  if (state.planningCages.has(c.id)) return 'planning';
+  const t = state.cageTwins.get(c.id);
+  const n = t?.summary?.bars ?? 0;
+  if (!n) return 'imported';
+  const by = t.summary.by_state || {};
+  const count = (k) => by[k] ?? 0;
+  if (count('tied') === n) return 'built';
+  const ex = t.execution?.state;
+  if (['requested', 'picked', 'placed', 'tying', 'failed'].some((k) => count(k) > 0) || count('tied') > 0 ||
+      ex === 'running' || ex === 'paused') return 'building';
+  if (count('approved') > 0) return 'approved';
+  return 'planned';
+}
+
+// Reads the twins of the listed cages (all, or the ones in `ids`) for their status.
+async function refreshCageStatuses(ids = null) {
+  const wanted = state.cages.filter((c) => !ids || ids.includes(c.id));
+  await Promise.all(wanted.map(async (c) => {
+    try {
+      const { body } = await api.get(`/api/v1/cages/${c.id}/twin`);
+      state.cageTwins.set(c.id, { summary: body.summary, execution: body.execution });
+    } catch { /* keep what is known */ }
+  }));
+  renderCages();
+}
 
 async function loadCages(append = false) {
   try {
@@ -136,6 +165,7 @@ async function loadCages(append = false) {
     showError($('upload-result'), e);
   }
   renderCages();
+  await refreshCageStatuses(state.cages.filter((c) => !state.cageTwins.has(c.id)).map((c) => c.id));
 }
 $('more-cages').onclick = () => loadCages(true);
 
@@ -295,6 +325,12 @@ function currentFault() {
 
 function applyTwin() {
   const bars = state.twin?.bars || [];
+  if (state.cage && state.twin) {
+    const by = {};
+    for (const b of bars) by[b.state] = (by[b.state] ?? 0) + 1;
+    state.cageTwins.set(state.cage.id, { summary: { bars: bars.length, by_state: by }, execution: state.twin.execution });
+    renderCages();
+  }
   if (state.tab !== 'plan') for (const b of bars) view.setBarStatus(b.bar, b.state);
   const tied = bars.filter((b) => b.state === 'tied').length;
   const tiesDone = bars.reduce((n, b) => n + (b.ties_done || 0), 0);
@@ -629,6 +665,13 @@ function logEvent(ev) {
 function onEvent(ev) {
   logEvent(ev);
   const d = ev.data || {};
+  if (ev.topic === 'job' && d.cage_id !== undefined && d.state) {
+    const before = state.planningCages.has(d.cage_id);
+    if (['queued', 'running'].includes(d.state)) state.planningCages.add(d.cage_id); else state.planningCages.delete(d.cage_id);
+    if (before !== state.planningCages.has(d.cage_id)) refreshCageStatuses([d.cage_id]);
+  }
+  if (ev.topic === 'plan' && d.cage_id !== undefined) refreshCageStatuses([d.cage_id]);
+  if (ev.topic === 'plan' && d.type === 'plan.approved') refreshCageStatuses();
   if (ev.topic === 'job') {
     const mine = state.job && String(d.job_id) === String(state.job.id);
     // A planning job for the open cage started elsewhere (another engineer, the BIM toolchain).

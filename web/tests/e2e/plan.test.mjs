@@ -84,6 +84,7 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
   });
   await page.click('#plan-start');
   await page.waitForFunction(() => /running/.test(document.getElementById('job-text').textContent), null, { timeout: 60000 });
+  await page.waitForFunction(() => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === 'rc1' && tr.cells[2].textContent === 'planning'));
   // rc1 plans in 10-25 s on an idle 2-core machine; the longest bar (a threaded longitudinal bar
   // exhausting its budget) bounds it, and a loaded machine takes several times longer.
   await page.waitForFunction(() => document.getElementById('job-progress').value === 1 && !document.getElementById('plan-box').hidden, null, { timeout: 400000 });
@@ -97,6 +98,7 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
   const { json: plan } = await api(server, 'GET', `/api/v1/plans/${planId}`);
   const r = plan.report;
   assert.equal(r.bars_total, 30);
+  await page.waitForFunction(() => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === 'rc1' && tr.cells[2].textContent === 'planned'));
   assert.match(await page.locator('#job-text').textContent(), new RegExp(`30 of 30 bars done \\(100 %\\): ${r.bars_planned} planned, ${r.bars_failed} failed`));
   const summary = await page.locator('#plan-summary').textContent();
   assert.match(summary, new RegExp(`Success rate${Math.round((100 * r.bars_planned) / 30)} %`));
@@ -215,6 +217,7 @@ test('live build on mini: a simulated cell posts events, bars change colour as p
   const statusOf = (id, st) => page.waitForFunction(([i, s]) => window.rebarcell.view.bars.get(i).status === s, [id, st], { timeout: 15000 });
   await postEvents(execution, [ev('program_accepted'), ev('bar_requested', { bar: first.id }), ev('bar_picked', { bar: first.id })]);
   await statusOf(first.id, 'picked');
+  await page.waitForFunction(() => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === 'mini' && tr.cells[2].textContent === 'building'));
   const picked = await barColour(page, first.id);
   assert.notDeepEqual(picked.rgb, approvedColour.rgb, 'a picked bar looks as before');
   assert.match(await page.locator(`#bar-table tbody tr[data-bar="${first.id}"]`).textContent(), /picked/);
@@ -322,8 +325,9 @@ test('approve: a stale ETag fails and says who approved it meanwhile; the curren
   const stored = await api(server, 'GET', `/api/v1/plans/${planB.id}`);
   assert.ok(stored.json.approval, 'the server has no approval');
   assert.notEqual(stored.headers.get('etag'), planB.etag, 'the ETag did not change with the approval');
-  // The bars of the approved plan are approved in the twin.
+  // The bars of the approved plan are approved in the twin; the cage list says so.
   await page.waitForFunction(() => (window.rebarcell.state.twin?.bars || []).every((x) => x.state === 'approved'));
+  await page.waitForFunction(() => ['rc1-D-2', 'rc1-D-3'].every((n) => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === n && tr.cells[2].textContent === 'approved')));
   const lit = await screenshotAndCheckCanvas(page, 'e2e-approve-current');
   assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
   // The programs of the approved plan download (when the server makes them at approval).
