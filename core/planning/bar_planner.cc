@@ -816,7 +816,19 @@ bool Planner::PlanTiePhase() {
     Add(DeconstructionKind::kLeaveHome, motion, std::move(*path), scene, kTyingRobot,
         std::nullopt, false, true);
   }
-  for (int r : {2, 0}) {
+  // Robot 3 goes back first, unless its grip, with robot 1 still at home, leaves the middle
+  // robot less than two gantry separations (a bar near robot 1's home end: robot 3 grips it
+  // from the left of robot 1's home x + 0.8 m); then robot 1 goes first.
+  const double sep = cell_.description().min_gantry_x_separation_m;
+  auto squeezes = [&](int first) {
+    const int other = 2 - first;
+    const double x_first = q_place_[RobotOffset(first)];
+    const double x_other = cur_.q[RobotOffset(other)];
+    return first == 2 ? x_first - x_other < 2.0 * sep : x_other - x_first < 2.0 * sep;
+  };
+  std::vector<int> regrasp_order = {2, 0};
+  if (squeezes(2) && !squeezes(0)) regrasp_order = {0, 2};
+  for (int r : regrasp_order) {
     if (std::find(released.begin(), released.end(), r) != released.end()) continue;
     if (!ReturnAndRegrasp(r, /*middle_follows=*/true)) return false;
   }
