@@ -1659,7 +1659,8 @@ class SqliteStore final : public Store {
         state = BarState::kFailed;
         break;
       case CellEventKind::kBarTied:
-        if (!in({BarState::kPlaced, BarState::kTying, BarState::kFailed})) refuse();
+        // After its last tie_made the bar is tied already; bar_done then confirms it.
+        if (!in({BarState::kPlaced, BarState::kTying, BarState::kTied, BarState::kFailed})) refuse();
         done = total;
         state = BarState::kTied;
         break;

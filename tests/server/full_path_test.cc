@@ -6,8 +6,8 @@
 // pauses, the engineer replans the rest, the replanned plan covers exactly the remaining bar and
 // verifies, is approved, and the cell finishes the cage with it.
 //
-// The cage is rc6 cut down to two bars (tests/api/small_cage.h): rc1 does not plan completely
-// yet (see the lead's status board); switch to rc1 once it does.
+// The cage is the generated `mini` mat (7 bars, 11 ties), which plans completely and verifies in
+// the default cell: no reference cage plans completely today (the lead's status board, 15:15).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -15,10 +15,12 @@
 #include <thread>
 
 #include "api/job_runner.h"
+#include "core/formats/cage_json.h"
 #include "core/formats/program_json.h"
+#include "core/model/reference_cages.h"
 #include "server/worker_pool.h"
 #include "storage/sha256.h"
-#include "tests/api/small_cage.h"
+#include "tests/api/small_cage.h"  // DefaultCellJson
 #include "tests/server/server_test_util.h"
 
 namespace rebarcell::server {
@@ -28,6 +30,9 @@ using testing::HttpClient;
 using testing::HttpResult;
 using testing::WsClient;
 using json = nlohmann::json;
+
+// The cage JSON of the generated mini mat, as a client uploads it.
+std::string MiniCageJson() { return formats::WriteCageJson(model::GenerateReferenceCage("mini")); }
 
 class FullPathTest : public testing::ServerFixture {
  protected:
@@ -126,13 +131,13 @@ TEST_F(FullPathTest, UploadPlanApprovePullExecuteAndTheTwinFollows) {
   HttpClient c(port_);
   WsClient ws(port_, "/api/v1/stream?after=0&topics=job,plan,execution,twin", viewer_);
   ASSERT_EQ(ws.refused_status, 0);
-  auto r = c.Send("POST", "/api/v1/cages?name=small", engineer_, api::testing::SmallCageJson());
+  auto r = c.Send("POST", "/api/v1/cages?name=mini", engineer_, MiniCageJson());
   ASSERT_EQ(r.status, 201) << r.body;
   const std::int64_t cage = r.Json()["id"];
   const std::int64_t plan = PlanAndApprove(c, "/api/v1/cages/" + std::to_string(cage) + "/plans", R"({"seed":0})");
   ASSERT_GT(plan, 0);
   auto [execution, program] = PullAndStart(c, plan);
-  ASSERT_EQ(program["bars"].size(), 2u);
+  ASSERT_EQ(program["bars"].size(), 7u);
   const std::vector<json> events = BuildEvents(program);
   // Two batches; the second is sent twice (a resend after a lost acknowledgement).
   const std::size_t half = events.size() / 2;
@@ -150,7 +155,7 @@ TEST_F(FullPathTest, UploadPlanApprovePullExecuteAndTheTwinFollows) {
 
   // The twin: every bar tied with all its ties, the execution succeeded.
   const json twin = c.Send("GET", "/api/v1/cages/" + std::to_string(cage) + "/twin", viewer_).Json();
-  ASSERT_EQ(twin["bars"].size(), 2u) << twin.dump();
+  ASSERT_EQ(twin["bars"].size(), 7u) << twin.dump();
   for (const json& b : twin["bars"]) {
     EXPECT_EQ(b["state"], "tied") << b.dump();
     EXPECT_EQ(b["ties_done"], b["ties_total"]);
@@ -176,7 +181,7 @@ TEST_F(FullPathTest, UploadPlanApprovePullExecuteAndTheTwinFollows) {
     if (type == "bar.updated" && j["data"]["execution_id"] == execution) ++twin_updates;
     if (type == "execution.succeeded") break;
   }
-  EXPECT_EQ(progress_total, 2) << "planning progress (bars planned of total) is on the stream";
+  EXPECT_EQ(progress_total, 7) << "planning progress (bars planned of total) is on the stream";
   for (const char* t : {"job.progress", "plan.created", "plan.approved", "execution.started", "execution.accepted", "bar.updated", "execution.succeeded"}) {
     EXPECT_TRUE(types.count(t)) << t;
   }
@@ -187,13 +192,14 @@ TEST_F(FullPathTest, UploadPlanApprovePullExecuteAndTheTwinFollows) {
 
 TEST_F(FullPathTest, ATieFailurePausesAndTheReplannedRestIsBuilt) {
   HttpClient c(port_);
-  auto r = c.Send("POST", "/api/v1/cages?name=small", engineer_, api::testing::SmallCageJson());
+  auto r = c.Send("POST", "/api/v1/cages?name=mini", engineer_, MiniCageJson());
   ASSERT_EQ(r.status, 201) << r.body;
   const std::int64_t cage = r.Json()["id"];
   const std::int64_t plan = PlanAndApprove(c, "/api/v1/cages/" + std::to_string(cage) + "/plans", R"({"seed":0})");
   ASSERT_GT(plan, 0);
   auto [execution, program] = PullAndStart(c, plan);
-  const std::int64_t second_bar = program["bars"][1]["bar_id"];
+  // The last bar fails (all before it are built): the rest is that bar.
+  const std::int64_t second_bar = program["bars"].back()["bar_id"];
   r = c.Send("POST", "/api/v1/executions/" + std::to_string(execution) + "/events", cell1_,
              json{{"events", BuildEvents(program, second_bar)}}.dump());
   ASSERT_EQ(r.status, 200) << r.body;
@@ -202,7 +208,7 @@ TEST_F(FullPathTest, ATieFailurePausesAndTheReplannedRestIsBuilt) {
   EXPECT_EQ(ex["pause"]["bar"], second_bar);
   json twin = c.Send("GET", "/api/v1/cages/" + std::to_string(cage) + "/twin", viewer_).Json();
   EXPECT_EQ(twin["execution"]["state"], "paused");
-  EXPECT_EQ(twin["summary"]["by_state"]["tied"], 1);
+  EXPECT_EQ(twin["summary"]["by_state"]["tied"], 6);
   EXPECT_EQ(twin["summary"]["by_state"]["failed"], 1);
   // Nothing new for the paused cell yet.
   EXPECT_EQ(c.Send("GET", "/api/v1/cells/cell-1/next-program", cell1_).status, 204);
@@ -228,7 +234,7 @@ TEST_F(FullPathTest, ATieFailurePausesAndTheReplannedRestIsBuilt) {
              json{{"events", BuildEvents(program2)}}.dump());
   ASSERT_EQ(r.status, 200) << r.body;
   twin = c.Send("GET", "/api/v1/cages/" + std::to_string(cage) + "/twin", viewer_).Json();
-  EXPECT_EQ(twin["summary"]["by_state"]["tied"], 2) << twin.dump();
+  EXPECT_EQ(twin["summary"]["by_state"]["tied"], 7) << twin.dump();
   EXPECT_EQ(twin["execution"]["id"], execution2);
   EXPECT_EQ(twin["execution"]["state"], "succeeded");
   EXPECT_EQ(c.Send("GET", "/api/v1/cells/cell-1/next-program", cell1_).status, 204);
