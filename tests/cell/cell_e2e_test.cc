@@ -54,7 +54,7 @@ class CellEndToEnd : public ::testing::Test {
 
   // The twin after the build: every bar of the plan tied, the execution succeeded, and the
   // server applied cell_seq 1..N exactly once.
-  void ExpectBuiltOnce() {
+  void ExpectBuiltOnce(std::size_t min_events = 0) {
     auto t = Http(server_->port(), "GET", "/api/v1/cages/" + std::to_string(plan_.cage_id) + "/twin", viewer_);
     ASSERT_EQ(t.status, 200) << t.body;
     const json twin = json::parse(t.body);
@@ -67,7 +67,7 @@ class CellEndToEnd : public ::testing::Test {
     EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
     const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
     const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
-    EXPECT_GT(last, static_cast<std::int64_t>(2 * program_.bars.size()));
+    EXPECT_GT(last, static_cast<std::int64_t>(min_events ? min_events : 2 * program_.bars.size()));
     const auto seqs = StreamCellSeqs(server_->port(), viewer_, execution);
     std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
     std::iota(expected.begin(), expected.end(), 1);
@@ -135,6 +135,48 @@ TEST_F(CellEndToEnd, ServerKilledDuringTheBuildAndRestartedTheCellResendsAndTheT
   const auto rc = cell.Wait(std::chrono::seconds(50));
   ASSERT_EQ(rc, std::optional<int>(kExitCompleted)) << CellLog();
   ExpectBuiltOnce();
+}
+
+TEST_F(CellEndToEnd, FailedTiePausesAndTheReplannedRestIsBuilt) {
+  // The program's last tie fails: the cell reports it and stops, the server pauses the execution.
+  std::optional<model::TieId> last_tie;
+  model::RebarId last_bar;
+  for (const auto& b : program_.bars)
+    for (const auto& st : b.steps)
+      if (st.kind == formats::ProgramStepKind::kTie) last_tie = st.tie, last_bar = b.bar;
+  ASSERT_TRUE(last_tie);
+  {
+    Process cell(CellArgs(100.0, {"--fail-tie", std::to_string(last_tie->value())}), dir_.File("cell.log"));
+    ASSERT_EQ(cell.Wait(std::chrono::seconds(50)), std::optional<int>(kExitStopped)) << CellLog();
+  }
+  const std::string twin_url = "/api/v1/cages/" + std::to_string(plan_.cage_id) + "/twin";
+  json twin = json::parse(Http(server_->port(), "GET", twin_url, viewer_).body);
+  ASSERT_EQ(twin["execution"]["state"], "paused") << twin.dump();
+  EXPECT_EQ(twin["execution"]["pause"]["kind"], "tie_failed") << twin.dump();
+  EXPECT_EQ(twin["execution"]["pause"]["tie"], last_tie->value()) << twin.dump();
+  for (const auto& b : twin["bars"]) EXPECT_EQ(b["state"], b["bar"] == last_bar.value() ? "failed" : "tied") << b.dump();
+  // Replan the rest: exactly the failed bar, verified, approved; the cell builds it.
+  const std::int64_t paused = twin["execution"]["id"].get<std::int64_t>();
+  auto job = Http(server_->port(), "POST", "/api/v1/executions/" + std::to_string(paused) + "/replan", engineer_,
+                  R"({"seed":1,"threads":2})");
+  ASSERT_EQ(job.status, 202) << job.body;
+  const std::string job_url = "/api/v1/jobs/" + std::to_string(json::parse(job.body)["id"].get<std::int64_t>());
+  json j = json::object();
+  for (int i = 0; i < 2400 && j.value("state", "") != "succeeded" && j.value("state", "") != "failed"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    j = json::parse(Http(server_->port(), "GET", job_url, engineer_).body, nullptr, false);
+    if (!j.is_object()) j = json::object();
+  }
+  ASSERT_EQ(j.value("state", ""), "succeeded") << j.dump();
+  const std::string plan_url = "/api/v1/plans/" + std::to_string(j["plan_id"].get<std::int64_t>());
+  auto plan = Http(server_->port(), "GET", plan_url, engineer_);
+  const json report = json::parse(plan.body)["report"];
+  ASSERT_EQ(report.value("verified", false), true) << report.dump();
+  EXPECT_EQ(report["replan"]["bars"], json::array({last_bar.value()})) << report.dump();
+  ASSERT_EQ(Http(server_->port(), "POST", plan_url + "/approve", engineer_, "", {{"If-Match", plan.Header("etag")}}).status, 200);
+  Process cell(CellArgs(100.0), dir_.File("cell.log"));
+  ASSERT_EQ(cell.Wait(std::chrono::seconds(50)), std::optional<int>(kExitCompleted)) << CellLog();
+  ExpectBuiltOnce(3);
 }
 
 }  // namespace

@@ -160,10 +160,18 @@ class Runner {
     const std::int64_t program_id = body.value("program_id", std::int64_t{0});
     const std::int64_t plan_id = body.value("plan_id", std::int64_t{0});
     const std::string hash = body.value("content_hash", "");
-    // The exact bytes: as a string when the server sends them so, else rebuilt (program_text.h).
+    // The exact bytes: from links.program when the server offers them (the stored bytes), else
+    // the content as a string, else rebuilt from the embedded JSON value (program_text.h).
     std::string bytes;
+    const json::json_pointer link("/links/program");
+    if (body.contains(link) && body[link].is_string()) {
+      auto raw = http_.Send("GET", body[link].get<std::string>(), "", std::chrono::seconds(60));
+      if (raw.status == 200) bytes = std::move(raw.body);
+      else Log("GET %s answered %d; checking the embedded copy instead", body[link].get<std::string>().c_str(), raw.status);
+    }
     try {
-      bytes = body["content"].is_string() ? body["content"].get<std::string>() : CanonicalProgramText(body["content"].dump());
+      if (bytes.empty())
+        bytes = body["content"].is_string() ? body["content"].get<std::string>() : CanonicalProgramText(body["content"].dump());
     } catch (const std::exception& e) {
       Log("program %lld: %s", static_cast<long long>(program_id), e.what());
       throw Exit{kExitBadProgram};

@@ -189,9 +189,9 @@ std::vector<TimelineItem> BuildTimeline(const formats::ProgramDocument& program,
     for (auto j = it; j != items.end(); ++j) j->t_s += params.estop_hold_s;
     const std::string why = "e-stop pressed at t = " + Fmt("%.2f", at) + " s (injected: --estop-at-s)";
     TimelineItem pressed{at, bi, -1, SimEvent{CellEventType::kEstop, bar, {}, why}, why};
-    TimelineItem released{at + params.estop_hold_s, bi, -1,
-                          SimEvent{CellEventType::kResumed, bar, {}, "e-stop released after " + Fmt("%.1f", params.estop_hold_s) + " s"},
-                          "resumed"};
+    // resumed names no bar (docs/api.md): it is about the execution.
+    TimelineItem released{at + params.estop_hold_s, bi, -1, SimEvent{CellEventType::kResumed, {}, {}, {}},
+                          "resumed: e-stop released after " + Fmt("%.1f", params.estop_hold_s) + " s"};
     it = items.insert(it, pressed);
     items.insert(std::next(it), released);
   }
