@@ -26,7 +26,7 @@ PlanDocument MakePlanDocument(const planning::CagePlan& plan, const planning::Ca
       if (bar_plan.ok()) bar_plan.status = planning::PlanStatus::kInvalidTask;  // verifier refused it
       bar_plan.message = b.FailureReason();
     }
-    doc.bars.push_back(MakePlanJsonBar(bar_plan, b.label, timed));
+    doc.bars.push_back(MakePlanJsonBar(bar_plan, b.label, timed, b.planned() && b.reused_from.has_value()));
   }
   const planning::CagePlanReport& r = plan.report;
   doc.report.bars_total = r.bars_total;
@@ -56,6 +56,8 @@ std::string CagePlanReportJson(const planning::CagePlan& plan, std::string_view 
       j["cycle_time_s"] = b.timed->cycle_time_s;
       j["ties"] = b.timed->ties;
     }
+    if (b.reused_from) j["reused_from"] = b.reused_from->value();
+    if (!b.reuse_note.empty()) j["reuse"] = b.reuse_note;
     if (!b.planned()) {
       j["reason"] = b.FailureReason();
       failed.push_back({{"bar", b.bar.value()}, {"mark", b.label}, {"reason", b.FailureReason()}});
@@ -68,7 +70,7 @@ std::string CagePlanReportJson(const planning::CagePlan& plan, std::string_view 
                       {"bars_planned", r.bars_planned},
                       {"bars_failed", r.bars_failed},
                       {"bars_reused", r.bars_reused},
-                      {"reuse", "not implemented yet: every bar is planned on its own"},
+                      {"reuse_tried", r.reuse_tried},
                       {"verified", r.verified},
                       {"cancelled", plan.cancelled},
                       {"planning_wall_s", r.planning_wall_s},

@@ -12,6 +12,7 @@
 #include "core/collision/query_context.h"
 #include "core/geometry/random_generator.h"
 #include "core/planning/bar_task.h"
+#include "core/planning/path_reuse.h"
 
 namespace rebarcell::planning {
 
@@ -78,6 +79,75 @@ BarResult PlanOneBar(const PlanningScene& scene, collision::QueryContext& ctx, m
   return r;
 }
 
+// Members of a twin class without a source planned on their own per wave (after the first).
+constexpr std::size_t kSourceTriesPerWave = 2;
+// Sources a twin tries (the nearest planned members of its class).
+constexpr std::size_t kSourcesPerTwin = 2;
+
+// A twin: the first offset plan of one of `sources` (planned bars of its class, nearest first)
+// that the verifier accepts in this bar's scene, else the bar planned on its own.
+BarResult PlanTwin(const PlanningScene& scene, collision::QueryContext& ctx, model::RebarId bar,
+                   const std::vector<const BarResult*>& sources, const CagePlanParams& params,
+                   const StopToken& stop) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string note;
+  auto add_note = [&](const std::string& what) { note += (note.empty() ? "not reused: " : "; ") + what; };
+  for (const BarResult* source : sources) {
+    if (stop.stop_requested()) break;
+    const std::optional<TwinOffset> offset = FindTwinOffset(scene.cage, source->bar, bar);
+    if (!source->planned() || !offset) {
+      add_note(source->label + " is no planned twin");  // cannot happen
+      continue;
+    }
+    const std::vector<ReuseCandidate> candidates = OffsetPlanCandidates(
+        *scene.cell, scene.world->X_CellCage(), scene.cage, source->plan, *offset,
+        params.planner.interpolation);
+    if (candidates.empty()) add_note("the offset plan of " + source->label + " cannot be built");
+    for (const ReuseCandidate& c : candidates) {
+      if (stop.stop_requested()) break;
+      // Joint limits first (cheap); the verifier re-checks them with everything else.
+      std::string limits;
+      for (const Segment& s : c.plan.segments) {
+        for (const Waypoint& w : s.waypoints) {
+          if (!limits.empty()) break;
+          const auto v = scene.cell->CheckState(w.q);
+          if (!v.empty()) limits = v.front().message;
+        }
+      }
+      if (!limits.empty()) {
+        add_note(source->label + " " + c.how + ": " + limits);
+        continue;
+      }
+      Verdict verdict = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, c.plan);
+      if (!verdict.ok) {
+        std::string why = verdict.violations.empty() ? std::string("?") : verdict.violations.front().message;
+        const auto at = why.find(" at q [");
+        if (at != std::string::npos) why.resize(at);  // the configuration is in the verdict
+        add_note(source->label + " " + c.how + ": verifier: " + why);
+        continue;
+      }
+      BarResult r;
+      r.bar = bar;
+      const model::Rebar* rebar = scene.cage.FindBar(bar);
+      r.label = rebar != nullptr ? rebar->label() : "#" + std::to_string(bar.value());
+      r.plan = c.plan;
+      r.verdict = std::move(verdict);
+      r.reused_from = source->bar;
+      r.reuse_tried = true;
+      r.reuse_note = "reused from " + source->label + " (" + c.how + ")";
+      r.timed = TimeParameterize(*scene.cell, r.plan, params.timing);
+      r.planning_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      r.plan.stats.wall_time_s = r.planning_s;
+      return r;
+    }
+  }
+  BarResult r = PlanOneBar(scene, ctx, bar, params, stop);
+  r.reuse_note = note;
+  r.reuse_tried = !sources.empty();
+  r.planning_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
 }  // namespace
 
 CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, const StopToken& stop,
@@ -117,26 +187,104 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
   threads = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(1, n)));
   out.report.threads = threads;
 
+  // Twin classes (each bar its own class without reuse), members in installation order.
+  std::vector<std::size_t> rep_of(n);
+  if (params.reuse) {
+    rep_of = TwinRepresentatives(scene.cage, order);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) rep_of[i] = i;
+  }
+  struct TwinClass {
+    std::vector<std::size_t> members;
+    std::size_t next = 0;               // members before it are done
+    std::vector<std::size_t> sources;   // members planned (on their own or by reuse)
+    std::size_t chunk = 1;              // members offset in the next wave (doubles)
+  };
+  std::vector<TwinClass> classes;
+  std::vector<std::size_t> class_of(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (rep_of[i] == i) {
+      class_of[i] = classes.size();
+      classes.emplace_back();
+    } else {
+      class_of[i] = class_of[rep_of[i]];
+    }
+    classes[class_of[i]].members.push_back(i);
+  }
+
   std::vector<char> started(n, 0);  // written by the worker that owns index i only
-  std::atomic<std::size_t> next{0};
   std::mutex progress_mu;
   std::size_t done = 0;
-  auto work = [&] {
-    collision::QueryContext ctx(*scene.world);
-    for (std::size_t i = next++; i < n; i = next++) {
-      if (stop.stop_requested()) break;
-      started[i] = 1;
-      out.bars[i] = PlanOneBar(scene, ctx, order[i], params, stop);
-      std::lock_guard<std::mutex> lock(progress_mu);
-      ++done;
-      if (progress) progress(done, n, out.bars[i]);
+  // One wave: every task (bar index, the sources it tries) on the pool; returns when all are done.
+  using Task = std::pair<std::size_t, std::vector<std::size_t>>;
+  auto run_wave = [&](const std::vector<Task>& wave) {
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+      collision::QueryContext ctx(*scene.world);
+      for (std::size_t w = next++; w < wave.size(); w = next++) {
+        if (stop.stop_requested()) break;
+        const std::size_t i = wave[w].first;
+        started[i] = 1;
+        if (wave[w].second.empty()) {
+          out.bars[i] = PlanOneBar(scene, ctx, order[i], params, stop);
+        } else {
+          std::vector<const BarResult*> sources;
+          for (std::size_t j : wave[w].second) sources.push_back(&out.bars[j]);
+          out.bars[i] = PlanTwin(scene, ctx, order[i], sources, params, stop);
+        }
+        std::lock_guard<std::mutex> lock(progress_mu);
+        ++done;
+        if (progress) progress(done, n, out.bars[i]);
+      }
+    };
+    const int t = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(1, wave.size())));
+    if (t == 1) {
+      work();
+    } else {
+      std::vector<std::jthread> pool;
+      for (int k = 0; k < t; ++k) pool.emplace_back(work);
     }
   };
-  if (threads == 1) {
-    work();
-  } else {
-    std::vector<std::jthread> pool;
-    for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+  // The bar-frame distance between bars i and j (to pick the nearest sources).
+  auto distance = [&](std::size_t i, std::size_t j) {
+    return (scene.cage.FindBar(order[i])->X_CageRebar.translation() -
+            scene.cage.FindBar(order[j])->X_CageRebar.translation())
+        .norm();
+  };
+  // Waves (the same whatever the thread count, each starting when the previous is complete).
+  // A class with sources offsets, for its next `chunk` members (1, 2, 4, ... per wave, so that
+  // sources stay near), the plan of its nearest sources (kSourcesPerTwin); a class without one
+  // plans its next members on their own (the first wave: its representative; later waves: the
+  // next kSourceTriesPerWave). Every member that plans becomes a source of its class.
+  for (int wave_no = 0; !stop.stop_requested(); ++wave_no) {
+    std::vector<Task> wave;
+    for (TwinClass& c : classes) {
+      if (c.next >= c.members.size()) continue;
+      if (!c.sources.empty()) {
+        for (std::size_t k = 0; k < c.chunk && c.next < c.members.size(); ++k, ++c.next) {
+          const std::size_t i = c.members[c.next];
+          std::vector<std::size_t> near = c.sources;
+          std::stable_sort(near.begin(), near.end(), [&](std::size_t a, std::size_t b) {
+            const double da = distance(i, a), db = distance(i, b);
+            return da < db || (da == db && a > b);
+          });
+          if (near.size() > kSourcesPerTwin) near.resize(kSourcesPerTwin);
+          wave.push_back({i, std::move(near)});
+        }
+        c.chunk *= 2;
+      } else {
+        const std::size_t batch = wave_no == 0 ? 1 : kSourceTriesPerWave;
+        for (std::size_t k = 0; k < batch && c.next < c.members.size(); ++k, ++c.next) {
+          wave.push_back({c.members[c.next], {}});
+        }
+      }
+    }
+    if (wave.empty()) break;
+    std::sort(wave.begin(), wave.end());  // installation order (any order gives the same plan)
+    run_wave(wave);
+    for (const Task& task : wave) {
+      if (out.bars[task.first].planned()) classes[class_of[task.first]].sources.push_back(task.first);
+    }
   }
   out.cancelled = stop.stop_requested();
 
@@ -155,12 +303,14 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
       b.plan.message = "cancelled before this bar was planned";
     }
     times.push_back(b.planning_s);
+    if (b.reuse_tried) ++rep.reuse_tried;
     rep.planning_cpu_s += b.planning_s;
     if (!b.planned()) {
       ++rep.bars_failed;
       continue;
     }
     ++rep.bars_planned;
+    if (b.reused_from) ++rep.bars_reused;
     rep.cycle_time_s += b.timed->cycle_time_s;
     rep.tying_time_s += b.timed->tying_time_s;
     rep.ties += b.timed->ties;
@@ -192,7 +342,9 @@ std::string DescribeCagePlan(const CagePlan& plan) {
   for (const BarResult& b : plan.bars) {
     char t[32];
     std::snprintf(t, sizeof t, "%.2f s", b.planning_s);
-    if (b.planned()) {
+    if (b.reused_from) {
+      s << b.label << " " << b.reuse_note << ", verified, " << t << "\n";
+    } else if (b.planned()) {
       s << b.label << " planned in " << b.attempts << " attempt(s), " << t << "\n";
     } else {
       s << b.label << " FAILED after " << b.attempts << " attempt(s), " << t << ": " << b.FailureReason() << "\n";
@@ -201,10 +353,10 @@ std::string DescribeCagePlan(const CagePlan& plan) {
   const CagePlanReport& r = plan.report;
   char line[256];
   std::snprintf(line, sizeof line,
-                "%lld of %lld bars planned and verified, %lld failed; planning %.1f s wall on %d thread(s); "
+                "%lld of %lld bars planned and verified (%lld by path reuse), %lld failed; planning %.1f s wall on %d thread(s); "
                 "cycle time %.0f s; %.0f ties per hour while tying\n",
                 static_cast<long long>(r.bars_planned), static_cast<long long>(r.bars_total),
-                static_cast<long long>(r.bars_failed), r.planning_wall_s, r.threads, r.cycle_time_s,
+                static_cast<long long>(r.bars_reused), static_cast<long long>(r.bars_failed), r.planning_wall_s, r.threads, r.cycle_time_s,
                 r.ties_per_hour);
   s << line;
   return s.str();

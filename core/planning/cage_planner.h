@@ -6,8 +6,19 @@
 // retried with further seeds up to a budget; the result names every bar that failed and why and
 // still holds every bar that succeeded.
 //
-// Determinism: a bar's plan is a function of (cell, cage, bar, plan seed, attempt); results are
-// stored by the bar's place in the order, so the plan is the same whatever the thread count.
+// Path reuse (seed paper; core/planning/path_reuse.h): bars that are translated twins of an
+// earlier bar of the order (same shape, diameter, orientation, grips, tie pattern) form a class
+// whose first bar is its representative. The planner works in waves: the first plans every
+// representative (every bar that is no twin) on its own; in each later wave, a class whose
+// source is known (the first of its members that planned on its own) tries the source's plan
+// offset through the gantry axes for every remaining member, kept only when the independent
+// verifier accepts it in that bar's own scene, the bar planned on its own otherwise; a class
+// still without a source plans its next two members on its own.
+//
+// Determinism: a bar planned on its own has a plan that is a function of (cell, cage, bar, plan
+// seed, attempt), and a reused plan is a function of its source's plan; the waves do not depend
+// on the thread count (a wave starts when the previous one is complete), and results are stored
+// by the bar's place in the order, so the plan is the same whatever the thread count.
 
 #include <cstdint>
 #include <functional>
@@ -37,6 +48,10 @@ struct CagePlanParams {
   // size). A bar's plan does not depend on which other bars are planned with it (its seeds
   // derive from the plan seed and its id only). nullopt: every bar of the order.
   std::optional<std::vector<model::RebarId>> only_bars;
+  // Path reuse for translated twins (see above). The twin classes are formed over the bars
+  // planned (only_bars when given), so with reuse a twin planned in a subset without its
+  // representative may get another plan than in the whole cage (its class's source differs).
+  bool reuse = true;
 };
 
 // The seed of attempt `attempt` (0-based) of a bar: attempt 0 uses the plan seed itself (so
@@ -53,6 +68,13 @@ struct BarResult {
   Verdict verdict;      // the verifier's on `plan` (ok only for a planned bar)
   std::optional<TimedBarPlan> timed;  // planned bars only
   double planning_s = 0.0;            // wall time of all attempts, on the worker thread
+  // Set when `plan` is the source `*reused_from`'s plan offset through the gantry axes
+  // (attempts is then 0: no seed was tried). The verdict is the verifier's on the offset plan.
+  std::optional<model::RebarId> reused_from;
+  // For a twin that tried reuse: what became of it ("reused from B-66 (...)", or why the
+  // offset plan was rejected and the bar planned on its own instead); empty otherwise.
+  std::string reuse_note;
+  bool reuse_tried = false;  // an offset plan of its class's source was tried
   // Planned and passed the verifier.
   bool planned() const { return plan.ok() && verdict.ok; }
   // The reason a person can act on, for a failed bar: the planner's message, or the verifier's
@@ -65,7 +87,8 @@ struct CagePlanReport {
   std::int64_t bars_total = 0;
   std::int64_t bars_planned = 0;
   std::int64_t bars_failed = 0;
-  std::int64_t bars_reused = 0;  // path reuse (seed's translated twins): not implemented yet
+  std::int64_t bars_reused = 0;  // planned bars whose plan is a twin's offset plan (verified)
+  std::int64_t reuse_tried = 0;  // twins for which an offset plan was tried
   bool verified = false;         // every bar planned and verified
   double planning_wall_s = 0.0;
   double planning_cpu_s = 0.0;   // sum over bars of their planning time

@@ -87,7 +87,7 @@ TEST(CagePlannerTest, SamePlanOnOneAndTwoThreadsWithConsistentReport) {
   EXPECT_EQ(two.report.threads, 2);
   double cycle = 0.0;
   for (const BarResult& b : one.bars) {
-    EXPECT_GE(b.attempts, 1);
+    EXPECT_GE(b.attempts, b.reused_from ? 0 : 1);  // a reused plan tries no seed
     EXPECT_LE(b.attempts, 2);
     if (b.planned()) {
       EXPECT_TRUE(b.verdict.ok);
@@ -112,7 +112,8 @@ model::RebarId IdOf(const model::Cage& cage, const std::string& mark) {
 }
 
 // Replanning after a fault: a subset of the bars, the others before them in the order standing
-// in their scenes. Each bar of the subset gets the plan it gets in the whole cage.
+// in their scenes. Each bar of the subset gets the plan it gets in the whole cage (with path
+// reuse, a bar planned on its own in both: B-66 and A-1 are the first of their kind in both).
 TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage) {
   const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
   CagePlanParams params;
@@ -121,7 +122,7 @@ TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage
   const CagePlan whole = PlanCage(scene, params);
   ASSERT_EQ(whole.bars.size(), 3u);
   // Listed out of order: the plan is still in installation order.
-  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "A-1"), IdOf(scene.cage, "B-52")};
+  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "A-1"), IdOf(scene.cage, "B-66")};
   std::size_t calls = 0;
   const CagePlan part = PlanCage(scene, params, {}, [&](std::size_t, std::size_t total, const BarResult&) {
     ++calls;
@@ -130,13 +131,14 @@ TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage
   ASSERT_TRUE(part.error.empty()) << part.error;
   EXPECT_EQ(calls, 2u);
   ASSERT_EQ(part.bars.size(), 2u);
-  EXPECT_EQ(part.bars[0].label, "B-52");
+  EXPECT_EQ(part.bars[0].label, "B-66");
   EXPECT_EQ(part.bars[1].label, "A-1");
   EXPECT_EQ(part.report.bars_total, 2);
   EXPECT_EQ(part.report.bars_planned + part.report.bars_failed, 2);
   for (std::size_t i = 0; i < 2; ++i) {
-    const BarResult& w = whole.bars[i + 1];
+    const BarResult& w = whole.bars[2 * i];
     const BarResult& p = part.bars[i];
+    EXPECT_FALSE(p.reused_from.has_value());
     EXPECT_EQ(p.bar, w.bar);
     EXPECT_EQ(p.planned(), w.planned()) << p.label;
     EXPECT_EQ(SerializePlan(p.plan), SerializePlan(w.plan)) << p.label;
