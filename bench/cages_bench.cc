@@ -1,0 +1,163 @@
+// Whole-cage planning (issue 6): the six reference cages through planning::PlanCage on one and
+// on two threads in the same run, side by side: success rate, planning wall and CPU time, the
+// speed-up, whether both plans are byte-identical, reuse hits, cycle time, ties per hour; and on
+// rc1 and rc6 the same plan without path reuse, for what reuse saves. Bounded run time: one
+// attempt per bar, and each cage capped at its first kMaxBars bars of the installation order
+// (the bars before them would be in the scenes anyway; only rc1 is whole). Figures go to
+// docs/benchmarks.md via ./run bench cages.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/formats/cell_json.h"
+#include "core/model/reference_cages.h"
+#include "core/planning/cage_planner.h"
+#include "core/planning/planning_scene.h"
+
+namespace {
+
+using namespace rebarcell;
+
+constexpr std::size_t kMaxBars = 40;
+
+double CpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+struct Run {
+  planning::CagePlan plan;
+  double wall_s = 0.0;
+  double cpu_s = 0.0;  // process CPU time (user + system) of the run
+};
+
+Run PlanOnce(const planning::PlanningScene& scene, planning::CagePlanParams params) {
+  Run r;
+  const double c0 = CpuSeconds();
+  const auto t0 = std::chrono::steady_clock::now();
+  r.plan = planning::PlanCage(scene, params);
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.cpu_s = CpuSeconds() - c0;
+  return r;
+}
+
+// One hash over every bar's plan (the whole cage plan, deterministic part).
+std::string CageHash(const planning::CagePlan& p) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const planning::BarResult& b : p.bars) {
+    for (unsigned char c : planning::SerializePlan(b.plan)) {
+      h ^= c;
+      h *= 1099511628211ULL;
+    }
+  }
+  char buf[20];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, h);
+  return buf;
+}
+
+std::string TopFailures(const planning::CagePlan& p) {
+  std::map<std::string, int> n;
+  for (const planning::BarResult& b : p.bars) {
+    if (!b.planned()) ++n[std::string(planning::ToString(b.plan.status))];
+  }
+  std::string s;
+  for (const auto& [why, k] : n) s += (s.empty() ? "" : ", ") + std::to_string(k) + " " + why;
+  return s.empty() ? "none" : s;
+}
+
+}  // namespace
+
+int main() {
+  const auto bench_t0 = std::chrono::steady_clock::now();
+  const auto cell = std::make_shared<const kinematics::CellModel>(
+      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json"));
+  std::printf("seed 1, one attempt per bar, default planner parameters; each cage capped at its first %zu bars\n"
+              "of the installation order (earlier bars are in every scene anyway). 1T / 2T = one / two worker\n"
+              "threads in this same run; CPU = process CPU time of the run; 'same' = the 1T and 2T plans\n"
+              "are byte-identical.\n\n",
+              kMaxBars);
+  std::printf("%-4s %5s %9s %8s %8s %8s %8s %7s %5s %12s %9s %8s %9s\n", "cage", "bars", "planned", "1T wall",
+              "2T wall", "speedup", "1T CPU", "2T CPU", "same", "reused/tried", "cycle s", "ties", "ties/h");
+  std::vector<std::string> notes;
+  std::map<std::string, planning::CagePlanParams> with_params;
+  std::map<std::string, Run> two_thread_runs;
+  for (const std::string& name : model::ReferenceCageNames()) {
+    const planning::PlanningScene scene = planning::MakePlanningScene(cell, model::GenerateReferenceCage(name));
+    const auto& order = scene.cage.supplementary->installation_order;
+    planning::CagePlanParams params;
+    params.seed = 1;
+    params.attempts_per_bar = 1;
+    if (order.size() > kMaxBars) {
+      params.only_bars = std::vector<model::RebarId>(order.begin(), order.begin() + kMaxBars);
+    }
+    params.threads = 1;
+    const Run one = PlanOnce(scene, params);
+    params.threads = 2;
+    const Run two = PlanOnce(scene, params);
+    const planning::CagePlanReport& r = one.plan.report;
+    char planned[32], reuse[32];
+    std::snprintf(planned, sizeof planned, "%lld/%lld", static_cast<long long>(r.bars_planned),
+                  static_cast<long long>(r.bars_total));
+    std::snprintf(reuse, sizeof reuse, "%lld/%lld", static_cast<long long>(r.bars_reused),
+                  static_cast<long long>(r.reuse_tried));
+    std::printf("%-4s %5zu %9s %7.1fs %7.1fs %8.2f %7.1fs %6.1fs %5s %12s %9.0f %8lld %9.0f\n", name.c_str(),
+                order.size(), planned, one.wall_s, two.wall_s, two.wall_s > 0 ? one.wall_s / two.wall_s : 0.0,
+                one.cpu_s, two.cpu_s, CageHash(one.plan) == CageHash(two.plan) ? "yes" : "NO", reuse,
+                r.cycle_time_s, static_cast<long long>(r.ties), r.ties_per_hour);
+    std::fflush(stdout);
+    notes.push_back(name + " failures: " + TopFailures(one.plan));
+    if (name == "rc1" || name == "rc6") {
+      with_params[name] = params;
+      two_thread_runs[name] = two;
+    }
+  }
+  std::printf("\n");
+  for (const std::string& n : notes) std::printf("%s\n", n.c_str());
+
+  // What reuse saves: the same bars, two threads, with and without path reuse.
+  std::printf("\npath reuse on rc1 and rc6 (two threads, same bars as above):\n");
+  std::printf("%-4s %-9s %9s %8s %8s %12s %14s\n", "cage", "reuse", "planned", "wall", "CPU", "reused/tried",
+              "bar time sum");
+  for (const std::string name : {"rc1", "rc6"}) {
+    const planning::PlanningScene scene = planning::MakePlanningScene(cell, model::GenerateReferenceCage(name));
+    planning::CagePlanParams params = with_params[name];
+    params.reuse = false;
+    const Run off = PlanOnce(scene, params);
+    const Run& on = two_thread_runs[name];
+    for (const auto& [label, run] : {std::pair<const char*, const Run*>{"on", &on}, {"off", &off}}) {
+      const planning::CagePlanReport& r = run->plan.report;
+      char planned[32], reuse[32];
+      std::snprintf(planned, sizeof planned, "%lld/%lld", static_cast<long long>(r.bars_planned),
+                    static_cast<long long>(r.bars_total));
+      std::snprintf(reuse, sizeof reuse, "%lld/%lld", static_cast<long long>(r.bars_reused),
+                    static_cast<long long>(r.reuse_tried));
+      std::printf("%-4s %-9s %9s %7.1fs %7.1fs %12s %13.1fs\n", name.c_str(), label, planned, run->wall_s,
+                  run->cpu_s, reuse, r.planning_cpu_s);
+    }
+    // Per reused bar: its time with reuse against the same bar planned on its own.
+    double t_reused = 0.0, t_alone = 0.0;
+    int n = 0;
+    for (std::size_t i = 0; i < on.plan.bars.size() && i < off.plan.bars.size(); ++i) {
+      if (!on.plan.bars[i].reused_from) continue;
+      t_reused += on.plan.bars[i].planning_s;
+      t_alone += off.plan.bars[i].planning_s;
+      ++n;
+    }
+    if (n > 0) {
+      std::printf("     %d reused bars: %.2f s with reuse vs %.2f s planned on their own (%.1fx)\n", n, t_reused,
+                  t_alone, t_reused > 0 ? t_alone / t_reused : 0.0);
+    }
+    std::fflush(stdout);
+  }
+  std::printf("\nbenchmark run time %.0f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_t0).count());
+  return 0;
+}
