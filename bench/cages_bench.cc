@@ -1,10 +1,10 @@
 // Whole-cage planning (issue 6): the six reference cages through planning::PlanCage on one and
 // on two threads in the same run, side by side: success rate, planning wall and CPU time, the
 // speed-up, whether both plans are byte-identical, reuse hits, cycle time, ties per hour; and on
-// rc1 and rc6 the same plan without path reuse, for what reuse saves. Bounded run time: one
-// attempt per bar, and each cage capped at its first kMaxBars bars of the installation order
-// (the bars before them would be in the scenes anyway; only rc1 is whole). Figures go to
-// docs/benchmarks.md via ./run bench cages.
+// rc1, rc6 and the small mat `mini` the same plan without path reuse, for what reuse saves.
+// Bounded run time: one attempt per bar, and each cage capped at its first kMaxBars bars of the
+// installation order (the bars before them would be in the scenes anyway; rc1 and mini are
+// whole). Figures go to docs/benchmarks.md via ./run bench cages.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -89,7 +89,9 @@ int main() {
   std::vector<std::string> notes;
   std::map<std::string, planning::CagePlanParams> with_params;
   std::map<std::string, Run> two_thread_runs;
-  for (const std::string& name : model::ReferenceCageNames()) {
+  std::vector<std::string> names = model::ReferenceCageNames();
+  names.push_back("mini");  // the small mat that plans completely (4 twins along y, 3 tied on top)
+  for (const std::string& name : names) {
     const planning::PlanningScene scene = planning::MakePlanningScene(cell, model::GenerateReferenceCage(name));
     const auto& order = scene.cage.supplementary->installation_order;
     planning::CagePlanParams params;
@@ -114,7 +116,7 @@ int main() {
                 r.cycle_time_s, static_cast<long long>(r.ties), r.ties_per_hour);
     std::fflush(stdout);
     notes.push_back(name + " failures: " + TopFailures(one.plan));
-    if (name == "rc1" || name == "rc6") {
+    if (name == "rc1" || name == "rc6" || name == "mini") {
       with_params[name] = params;
       two_thread_runs[name] = two;
     }
@@ -123,10 +125,10 @@ int main() {
   for (const std::string& n : notes) std::printf("%s\n", n.c_str());
 
   // What reuse saves: the same bars, two threads, with and without path reuse.
-  std::printf("\npath reuse on rc1 and rc6 (two threads, same bars as above):\n");
+  std::printf("\npath reuse on rc1, rc6 and mini (two threads, same bars as above):\n");
   std::printf("%-4s %-9s %9s %8s %8s %12s %14s\n", "cage", "reuse", "planned", "wall", "CPU", "reused/tried",
               "bar time sum");
-  for (const std::string name : {"rc1", "rc6"}) {
+  for (const std::string name : {"rc1", "rc6", "mini"}) {
     const planning::PlanningScene scene = planning::MakePlanningScene(cell, model::GenerateReferenceCage(name));
     planning::CagePlanParams params = with_params[name];
     params.reuse = false;

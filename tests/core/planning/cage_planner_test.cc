@@ -61,18 +61,33 @@ std::string Fingerprint(const CagePlan& p) {
   return s;
 }
 
+// The three bars B-66, B-52, A-1 of rc6, and their plan on one thread (two attempts per bar),
+// made once for the tests below.
+const PlanningScene& ThreeBars() {
+  static const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  return scene;
+}
+std::size_t three_bar_progress_calls = 0;
+const CagePlan& ThreeBarPlan() {
+  static const CagePlan plan = [] {
+    CagePlanParams params;
+    params.attempts_per_bar = 2;
+    params.threads = 1;
+    return PlanCage(ThreeBars(), params, {}, [&](std::size_t done, std::size_t total, const BarResult&) {
+      ++three_bar_progress_calls;
+      EXPECT_EQ(done, three_bar_progress_calls);
+      EXPECT_EQ(total, 3u);
+    });
+  }();
+  return plan;
+}
+
 TEST(CagePlannerTest, SamePlanOnOneAndTwoThreadsWithConsistentReport) {
-  const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  const PlanningScene& scene = ThreeBars();
   CagePlanParams params;
   params.attempts_per_bar = 2;
-  params.threads = 1;
-  std::size_t calls = 0;
-  const CagePlan one = PlanCage(scene, params, {}, [&](std::size_t done, std::size_t total, const BarResult&) {
-    ++calls;
-    EXPECT_EQ(done, calls);
-    EXPECT_EQ(total, 3u);
-  });
-  EXPECT_EQ(calls, 3u);
+  const CagePlan& one = ThreeBarPlan();
+  EXPECT_EQ(three_bar_progress_calls, 3u);
   params.threads = 2;
   const CagePlan two = PlanCage(scene, params);
   EXPECT_EQ(Fingerprint(one), Fingerprint(two));
@@ -115,11 +130,11 @@ model::RebarId IdOf(const model::Cage& cage, const std::string& mark) {
 // in their scenes. Each bar of the subset gets the plan it gets in the whole cage (with path
 // reuse, a bar planned on its own in both: B-66 and A-1 are the first of their kind in both).
 TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage) {
-  const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  const PlanningScene& scene = ThreeBars();
   CagePlanParams params;
-  params.attempts_per_bar = 1;
+  params.attempts_per_bar = 2;
   params.threads = 2;
-  const CagePlan whole = PlanCage(scene, params);
+  const CagePlan& whole = ThreeBarPlan();
   ASSERT_EQ(whole.bars.size(), 3u);
   // Listed out of order: the plan is still in installation order.
   params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "A-1"), IdOf(scene.cage, "B-66")};
