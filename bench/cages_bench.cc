@@ -24,7 +24,7 @@ namespace {
 
 using namespace rebarcell;
 
-constexpr std::size_t kMaxBars = 40;
+constexpr std::size_t kMaxBars = 30;
 
 double CpuSeconds() {
   rusage u{};
