@@ -508,7 +508,7 @@ function renderPlan() {
     $('plan-title').append(el('div', { className: 'muted', textContent: `Replan of the rest of execution ${rp.execution_id}: ${(rp.bars || []).length} bars.` }));
     if (flagged.length) {
       $('plan-title').append(el('div', { className: 'status-failed', textContent:
-        `Before approving, a person must take ${flagged.map((f) => `${barMark(f.bar)} (${f.state}${f.reason ? `: ${f.reason}` : ''})`).join(', ')} out of the cell and put it back into the fixture.` }));
+        `Flagged for a person before approving: ${flagged.map((f) => `${barMark(f.bar)} (${f.state})${f.reason ? ` — ${f.reason}` : ''}`).join('; ')}` }));
     }
   }
   for (const b of document.querySelectorAll('button.dl')) {

@@ -275,7 +275,7 @@ test('live build on mini: a simulated cell posts events, bars change colour as p
   const replan = await page.evaluate(() => window.rebarcell.state.plan);
   const remaining = order.filter((b) => b !== first && b !== tied).map((b) => b.id);
   assert.deepEqual(replan.document.bars.map((b) => b.bar_id), remaining);
-  assert.match(await page.locator('#plan-title').textContent(), new RegExp(`take ${next1.mark} \\(failed: fault: bar displaced by 14 mm\\) out of the cell`));
+  assert.match(await page.locator('#plan-title').textContent(), new RegExp(`Flagged for a person before approving: ${next1.mark} \\(failed\\) — fault: bar displaced by 14 mm`));
   const shot = await screenshotAndCheckCanvas(page, 'e2e-live-replan');
   assert.ok(shot > 100, `the 3D canvas looks blank (${shot})`);
   assertConsole(page);
