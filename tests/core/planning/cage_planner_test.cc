@@ -61,18 +61,33 @@ std::string Fingerprint(const CagePlan& p) {
   return s;
 }
 
+// The three bars B-66, B-52, A-1 of rc6, and their plan on one thread (two attempts per bar),
+// made once for the tests below.
+const PlanningScene& ThreeBars() {
+  static const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  return scene;
+}
+std::size_t three_bar_progress_calls = 0;
+const CagePlan& ThreeBarPlan() {
+  static const CagePlan plan = [] {
+    CagePlanParams params;
+    params.attempts_per_bar = 2;
+    params.threads = 1;
+    return PlanCage(ThreeBars(), params, {}, [&](std::size_t done, std::size_t total, const BarResult&) {
+      ++three_bar_progress_calls;
+      EXPECT_EQ(done, three_bar_progress_calls);
+      EXPECT_EQ(total, 3u);
+    });
+  }();
+  return plan;
+}
+
 TEST(CagePlannerTest, SamePlanOnOneAndTwoThreadsWithConsistentReport) {
-  const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  const PlanningScene& scene = ThreeBars();
   CagePlanParams params;
   params.attempts_per_bar = 2;
-  params.threads = 1;
-  std::size_t calls = 0;
-  const CagePlan one = PlanCage(scene, params, {}, [&](std::size_t done, std::size_t total, const BarResult&) {
-    ++calls;
-    EXPECT_EQ(done, calls);
-    EXPECT_EQ(total, 3u);
-  });
-  EXPECT_EQ(calls, 3u);
+  const CagePlan& one = ThreeBarPlan();
+  EXPECT_EQ(three_bar_progress_calls, 3u);
   params.threads = 2;
   const CagePlan two = PlanCage(scene, params);
   EXPECT_EQ(Fingerprint(one), Fingerprint(two));
@@ -87,7 +102,7 @@ TEST(CagePlannerTest, SamePlanOnOneAndTwoThreadsWithConsistentReport) {
   EXPECT_EQ(two.report.threads, 2);
   double cycle = 0.0;
   for (const BarResult& b : one.bars) {
-    EXPECT_GE(b.attempts, 1);
+    EXPECT_GE(b.attempts, b.reused_from ? 0 : 1);  // a reused plan tries no seed
     EXPECT_LE(b.attempts, 2);
     if (b.planned()) {
       EXPECT_TRUE(b.verdict.ok);
@@ -112,16 +127,17 @@ model::RebarId IdOf(const model::Cage& cage, const std::string& mark) {
 }
 
 // Replanning after a fault: a subset of the bars, the others before them in the order standing
-// in their scenes. Each bar of the subset gets the plan it gets in the whole cage.
+// in their scenes. Each bar of the subset gets the plan it gets in the whole cage (with path
+// reuse, a bar planned on its own in both: B-66 and A-1 are the first of their kind in both).
 TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage) {
-  const PlanningScene scene = MakePlanningScene(DefaultCell(), PartOfRc6({"B-66", "B-52", "A-1"}));
+  const PlanningScene& scene = ThreeBars();
   CagePlanParams params;
-  params.attempts_per_bar = 1;
+  params.attempts_per_bar = 2;
   params.threads = 2;
-  const CagePlan whole = PlanCage(scene, params);
+  const CagePlan& whole = ThreeBarPlan();
   ASSERT_EQ(whole.bars.size(), 3u);
   // Listed out of order: the plan is still in installation order.
-  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "A-1"), IdOf(scene.cage, "B-52")};
+  params.only_bars = std::vector<model::RebarId>{IdOf(scene.cage, "A-1"), IdOf(scene.cage, "B-66")};
   std::size_t calls = 0;
   const CagePlan part = PlanCage(scene, params, {}, [&](std::size_t, std::size_t total, const BarResult&) {
     ++calls;
@@ -130,13 +146,14 @@ TEST(CagePlannerTest, ASubsetPlansExactlyThoseBarsWithTheSamePlansAsTheWholeCage
   ASSERT_TRUE(part.error.empty()) << part.error;
   EXPECT_EQ(calls, 2u);
   ASSERT_EQ(part.bars.size(), 2u);
-  EXPECT_EQ(part.bars[0].label, "B-52");
+  EXPECT_EQ(part.bars[0].label, "B-66");
   EXPECT_EQ(part.bars[1].label, "A-1");
   EXPECT_EQ(part.report.bars_total, 2);
   EXPECT_EQ(part.report.bars_planned + part.report.bars_failed, 2);
   for (std::size_t i = 0; i < 2; ++i) {
-    const BarResult& w = whole.bars[i + 1];
+    const BarResult& w = whole.bars[2 * i];
     const BarResult& p = part.bars[i];
+    EXPECT_FALSE(p.reused_from.has_value());
     EXPECT_EQ(p.bar, w.bar);
     EXPECT_EQ(p.planned(), w.planned()) << p.label;
     EXPECT_EQ(SerializePlan(p.plan), SerializePlan(w.plan)) << p.label;
