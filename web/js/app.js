@@ -479,7 +479,8 @@ function renderPlan() {
     const ok = b.planned;
     const tr = el('tr', { className: ok ? '' : 'failed' },
       el('td', { textContent: String(i + 1) }), el('td', { textContent: b.mark || `#${b.bar}` }),
-      el('td', { textContent: ok ? 'planned' : (rb.status || b.status) }),
+      el('td', { textContent: ok ? (rb.reused_from !== undefined ? `planned (reused from ${barMark(rb.reused_from)})` : 'planned') : (rb.status || b.status),
+        title: rb.reuse || '' }),
       el('td', { textContent: ok ? (rb.cycle_time_s ?? b.cycle_time_s ?? 0).toFixed(1) : '' }),
       el('td', { textContent: ok ? String(rb.ties ?? b.ties.length) : '' }),
       el('td', { className: 'reason', textContent: ok ? '' : (rb.reason || b.message || b.status) }));
