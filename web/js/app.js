@@ -479,7 +479,8 @@ function renderPlan() {
     const ok = b.planned;
     const tr = el('tr', { className: ok ? '' : 'failed' },
       el('td', { textContent: String(i + 1) }), el('td', { textContent: b.mark || `#${b.bar}` }),
-      el('td', { textContent: ok ? 'planned' : (rb.status || b.status) }),
+      el('td', { textContent: ok ? (rb.reused_from !== undefined ? `planned (reused from ${barMark(rb.reused_from)})` : 'planned') : (rb.status || b.status),
+        title: rb.reuse || '' }),
       el('td', { textContent: ok ? (rb.cycle_time_s ?? b.cycle_time_s ?? 0).toFixed(1) : '' }),
       el('td', { textContent: ok ? String(rb.ties ?? b.ties.length) : '' }),
       el('td', { className: 'reason', textContent: ok ? '' : (rb.reason || b.message || b.status) }));
@@ -508,7 +509,7 @@ function renderPlan() {
     $('plan-title').append(el('div', { className: 'muted', textContent: `Replan of the rest of execution ${rp.execution_id}: ${(rp.bars || []).length} bars.` }));
     if (flagged.length) {
       $('plan-title').append(el('div', { className: 'status-failed', textContent:
-        `Before approving, a person must take ${flagged.map((f) => `${barMark(f.bar)} (${f.state}${f.reason ? `: ${f.reason}` : ''})`).join(', ')} out of the cell and put it back into the fixture.` }));
+        `Flagged for a person before approving: ${flagged.map((f) => `${barMark(f.bar)} (${f.state})${f.reason ? ` — ${f.reason}` : ''}`).join('; ')}` }));
     }
   }
   for (const b of document.querySelectorAll('button.dl')) {
