@@ -88,18 +88,36 @@ RunOutcome JobRunner::RunNext(const std::string& worker_id, const std::stop_toke
       result.status = PlanningResult::Status::kFailed;
       result.error = *error;
     } else {
+      // Progress events at most every 200 ms (and always at the last bar). The bars finished
+      // meanwhile accumulate in `progress`, so that each is in exactly one job.progress event;
+      // what is still unwritten when the planner returns is written before the job's outcome.
       auto last_progress = std::chrono::steady_clock::time_point{};
-      result = RunPlanning(request, stop.get_token(), [&](const PlanningProgress& p) {
-        const auto now = std::chrono::steady_clock::now();
-        if (now - last_progress < std::chrono::milliseconds(200) && p.bars_done < p.bars_total) return;
-        last_progress = now;
-        storage::JobProgress progress{p.bars_done, p.bars_total, p.current_bar};
+      storage::JobProgress progress;
+      bool unwritten = false;
+      auto write_progress = [&] {
         auto r = store_.UpdateJobProgress(job.id, worker_id, progress);
-        if (!r && r.error().code == storage::ErrorCode::kLeaseLost) {
+        if (r) {
+          progress.bars_finished.clear();
+          unwritten = false;
+        } else if (r.error().code == storage::ErrorCode::kLeaseLost) {
           lease_lost = true;
           stop.request_stop();
         }
+      };
+      result = RunPlanning(request, stop.get_token(), [&](const PlanningProgress& p) {
+        progress.done = p.bars_done;
+        progress.total = p.bars_total;
+        progress.note = p.current_bar;
+        for (const FinishedBar& b : p.bars_finished) {
+          progress.bars_finished.push_back({model::RebarId(b.bar), b.mark, b.status, b.message, b.reused});
+        }
+        unwritten = true;
+        const auto now = std::chrono::steady_clock::now();
+        if (now - last_progress < std::chrono::milliseconds(200) && p.bars_done < p.bars_total) return;
+        last_progress = now;
+        write_progress();
       });
+      if (unwritten && !lease_lost) write_progress();
     }
   } catch (const std::exception& e) {
     result = {};

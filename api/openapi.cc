@@ -143,6 +143,28 @@ json Schemas() {
                  {"approval", {{"oneOf", {Ref("Approval"), {{"type", "null"}}}}}},
                  {"report", {{"type", "object"}}},
                  {"document", {{"type", "object"}}}}}};
+  s["PlanSummary"] = {{"type", "object"},
+                      {"description", "A plan as the plan list of a cage shows it (no document, no report); bars_* and verified as its report states them."},
+                      {"properties",
+                       {{"id", {{"type", "integer"}}},
+                        {"cage_id", {{"type", "integer"}}},
+                        {"cage_version", {{"type", "integer"}}},
+                        {"job_id", {{"type", {"integer", "null"}}}},
+                        {"created_at", {{"type", "string"}, {"format", "date-time"}}},
+                        {"content_hash", {{"type", "string"}, {"description", "SHA-256 of the plan document (the ETag of GET /plans/{id} before approval)"}}},
+                        {"bars_total", {{"type", {"integer", "null"}}}},
+                        {"bars_planned", {{"type", {"integer", "null"}}}},
+                        {"bars_failed", {{"type", {"integer", "null"}}}},
+                        {"verified", {{"type", "boolean"}}},
+                        {"approved", {{"type", "boolean"}}},
+                        {"approval", {{"oneOf", {Ref("Approval"), {{"type", "null"}}}}}},
+                        {"replans_execution_id", {{"type", {"integer", "null"}}, {"description", "set for a replan: the execution whose rest it plans"}}},
+                        {"links", {{"type", "object"}, {"properties", {{"self", {{"type", "string"}}}, {"job", {{"type", "string"}}}}}}}}}};
+  s["PlanPage"] = {{"type", "object"},
+                   {"properties",
+                    {{"items", {{"type", "array"}, {"items", Ref("PlanSummary")}}},
+                     {"next_cursor", {{"type", {"string", "null"}}}},
+                     {"links", {{"type", "object"}, {"properties", {{"next", {{"type", "string"}}}}}}}}}};
   s["Program"] = {{"type", "object"},
                   {"properties", {{"program_id", {{"type", "integer"}}}, {"plan_id", {{"type", "integer"}}}, {"format", {{"enum", {"json", "rapid", "bvbs"}}}}, {"content_hash", {{"type", "string"}, {"description", "SHA-256 (hex) of the program's bytes as GET links.program serves them"}}}, {"links", {{"type", "object"}, {"properties", {{"program", {{"type", "string"}}}}}}}, {"content", {{"description", "json and rapid: the stored JSON spliced in unchanged; bvbs: the text as a JSON string"}}}}}};
   s["StartExecution"] = {{"type", "object"},
@@ -191,9 +213,26 @@ json Schemas() {
                      {"required", {"events"}},
                      {"properties", {{"events", {{"type", "array"}, {"minItems", 1}, {"maxItems", 1000}, {"items", Ref("CellEvent")}}}}}};
   s["IngestResult"] = {{"type", "object"},
-                       {"properties", {{"applied", {{"type", "array"}, {"items", {{"type", "integer"}}}}}, {"duplicates", {{"type", "array"}, {"items", {{"type", "integer"}}}}}, {"last_event_seq", {{"type", {"integer", "null"}}}}}}};
+                       {"properties", {{"applied", {{"type", "array"}, {"items", {{"type", "integer"}}}}}, {"duplicates", {{"type", "array"}, {"items", {{"type", "integer"}}}}}, {"notes", {{"type", "array"}, {"description", "applied events the twin ignored, and why (a tie_made for a tie already made)"}, {"items", {{"type", "object"}, {"properties", {{"cell_seq", {{"type", "integer"}}}, {"note", {{"type", "string"}}}}}}}}}, {"last_event_seq", {{"type", {"integer", "null"}}}}}}};
   s["Health"] = {{"type", "object"},
                  {"properties", {{"status", {{"const", "ok"}}}, {"version", {{"type", "string"}}}, {"schema_version", {{"type", "integer"}}}, {"last_event_seq", {{"type", "integer"}}}, {"dev_open", {{"type", "boolean"}}}}}};
+  s["JobProgressEvent"] = {
+      {"type", "object"},
+      {"description", "data of a stream message with topic job and type job.progress (docs/api.md, Stream events): every bar of a job is in exactly one progress event's bars_finished; the last progress event precedes the job's terminal event."},
+      {"properties",
+       {{"type", {{"const", "job.progress"}}},
+        {"job_id", {{"type", "integer"}}},
+        {"cage_id", {{"type", "integer"}}},
+        {"done", {{"type", "integer"}, {"description", "bars finished (planned or failed)"}}},
+        {"total", {{"type", "integer"}}},
+        {"note", {{"type", "string"}, {"description", "the mark of the bar finished last"}}},
+        {"bars_finished", {{"type", "array"}, {"description", "the bars finished since the previous job.progress event of the job"},
+                           {"items", {{"type", "object"},
+                                      {"properties", {{"bar", {{"type", "integer"}, {"description", "bar id"}}},
+                                                      {"mark", {{"type", "string"}}},
+                                                      {"status", {{"type", "string"}, {"description", "success, or the plan report's failure status (no_place_configuration, ...)"}}},
+                                                      {"message", {{"type", "string"}, {"description", "the report's reason for a failed bar; empty for a planned one"}}},
+                                                      {"reused", {{"type", "boolean"}, {"description", "planned by path reuse (report: reused_from)"}}}}}}}}}}}};
   s["StreamEvent"] = {{"type", "object"},
                       {"description", "One WebSocket text message per event."},
                       {"properties", {{"seq", {{"type", "integer"}}}, {"topic", {{"enum", {"cage", "job", "plan", "execution", "twin"}}}}, {"entity", {{"type", "string"}}}, {"time", {{"type", "string"}}}, {"data", {}}}}};
@@ -276,6 +315,14 @@ std::string OpenApiDocument() {
        {"400", ProblemResponseObject("The id is not a positive integer.")},
        {"404", ProblemResponseObject("No such cage.")}},
       json::array({cage_id}));
+  paths["/api/v1/cages/{cage}/plans"]["get"] = Operation(
+      "listPlans", "The plans of a cage (every version), newest first, with cursor pagination: id, created, job, bars planned/failed, verified, approved, content hash.", readers,
+      {{"200", {{"description", "One page."}, {"content", JsonContent(Ref("PlanPage"))}}},
+       {"400", ProblemResponseObject("Bad id, limit or cursor.")},
+       {"404", ProblemResponseObject("No such cage.")}},
+      json::array({cage_id,
+                   QueryParam("limit", "page size", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000}, {"default", 50}}),
+                   QueryParam("cursor", "next_cursor of the previous page", {{"type", "string"}})}));
   paths["/api/v1/cages/{cage}/plans"]["post"] = Operation(
       "startPlanning", "Start a planning job for the cage (Idempotency-Key honoured).", engineers,
       {{"202", {{"description", "The job (queued, or the earlier job for a replayed Idempotency-Key: Idempotent-Replayed: true)."}, {"content", JsonContent(Ref("Job"))}}},
@@ -336,7 +383,7 @@ std::string OpenApiDocument() {
       {{"201", {{"description", "Started (after commit)."}, {"content", JsonContent(Ref("Execution"))}}},
        {"400", ProblemResponseObject("Bad body; every problem listed.")},
        {"404", ProblemResponseObject("No such program or cell.")},
-       {"409", ProblemResponseObject("The plan is not approved, or the cell runs another execution.")},
+       {"409", ProblemResponseObject("The plan is not approved, or the cell runs (or has paused) another execution: then the body has running_execution (its id), running_execution_state, running_program_id, running_plan_id.")},
        {"422", ProblemResponseObject("The store refused a value.")}},
       json::array(), {{"required", true}, {"content", JsonContent(Ref("StartExecution"))}});
   paths["/api/v1/executions/{execution}"]["get"] = Operation(
@@ -355,11 +402,12 @@ std::string OpenApiDocument() {
       json::array({PathParam("execution", "execution id")}), {{"required", true}, {"content", JsonContent(Ref("EventBatch"))}});
   paths["/api/v1/executions/{execution}/replan"]["post"] = Operation(
       "replanExecution", "Replan the rest of a paused or failed execution: a planning job for the bars not yet tied, with every other bar standing.", engineers,
-      {{"202", {{"description", "The planning job (params.replan: execution_id, bars, flagged)."}, {"content", JsonContent(Ref("Job"))}}},
-       {"400", ProblemResponseObject("Bad id or body; every problem listed.")},
+      {{"202", {{"description", "The planning job (params.replan: execution_id, bars, flagged); for a replayed Idempotency-Key (same execution, same body) the earlier job, with Idempotent-Replayed: true."}, {"content", JsonContent(Ref("Job"))}}},
+       {"400", ProblemResponseObject("Bad id, body or Idempotency-Key; every problem listed.")},
        {"404", ProblemResponseObject("No such execution.")},
-       {"409", ProblemResponseObject("The execution is running, succeeded or cancelled, or every bar of it is tied.")}},
-      json::array({PathParam("execution", "execution id")}),
+       {"409", ProblemResponseObject("The execution is running, succeeded or cancelled, or every bar of it is tied.")},
+       {"422", ProblemResponseObject("The Idempotency-Key was used for a different request.")}},
+      json::array({PathParam("execution", "execution id"), {{"name", "Idempotency-Key"}, {"in", "header"}, {"required", false}, {"schema", {{"type", "string"}, {"maxLength", 255}}}}}),
       {{"required", false}, {"content", JsonContent({{"type", "object"}, {"additionalProperties", false}, {"properties", {{"seed", {{"type", "integer"}, {"minimum", 0}}}, {"threads", {{"type", "integer"}, {"minimum", 1}, {"maximum", 256}}}}}})}});
   paths["/api/v1/stream"]["get"] = Operation(
       "openStream", "WebSocket event stream: every event after `after` from the database, then live; no gap, no duplicate.", readers,

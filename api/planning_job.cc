@@ -106,9 +106,11 @@ PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token
   }
 
   // The planner runs on its own threads; progress is reported from this (the calling) thread.
+  // Finished bars queue up under `current_mu` and are handed out exactly once.
   std::atomic<std::int64_t> done{0}, total{0};
   std::mutex current_mu;
   std::string current;
+  std::vector<FinishedBar> finished_bars;
   std::stop_source planner_stop;
   std::stop_callback forward(stop, [&] { planner_stop.request_stop(); });
   planning::CagePlan plan;
@@ -116,27 +118,43 @@ PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token
   std::thread worker([&] {
     plan = planning::PlanCage(*scene, params, planner_stop.get_token(),
                               [&](std::size_t d, std::size_t t, const planning::BarResult& b) {
+                                FinishedBar f;
+                                f.bar = b.bar.value();
+                                f.mark = b.label;
+                                // As formats::CagePlanReportJson writes the bar's status and reason.
+                                f.status = b.planned() ? std::string("success") : std::string(planning::ToString(b.plan.status));
+                                if (!b.planned()) f.message = b.FailureReason();
+                                f.reused = b.reused_from.has_value();
+                                std::lock_guard lock(current_mu);
                                 done = static_cast<std::int64_t>(d);
                                 total = static_cast<std::int64_t>(t);
-                                std::lock_guard lock(current_mu);
                                 current = b.label;
+                                finished_bars.push_back(std::move(f));
                               });
     finished = true;
   });
-  while (!finished) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    if (progress && total > 0) {
-      PlanningProgress pr;
+  std::int64_t reported_done = -1;
+  // Hands what changed since the previous call to `progress` (nothing when nothing changed).
+  auto report_progress = [&] {
+    if (!progress) return;
+    PlanningProgress pr;
+    {
+      std::lock_guard lock(current_mu);
       pr.bars_done = done;
       pr.bars_total = total;
-      {
-        std::lock_guard lock(current_mu);
-        pr.current_bar = current;
-      }
-      progress(pr);
+      pr.current_bar = current;
+      pr.bars_finished.swap(finished_bars);
     }
+    if (pr.bars_total <= 0 || (pr.bars_done == reported_done && pr.bars_finished.empty())) return;
+    reported_done = pr.bars_done;
+    progress(pr);
+  };
+  while (!finished) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    report_progress();
   }
   worker.join();
+  report_progress();  // the bars finished in the last tick, before the job's outcome is written
   if (!plan.error.empty()) return Failed(plan.error);
   if (plan.cancelled || stop.stop_requested()) {
     PlanningResult r;

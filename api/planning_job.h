@@ -26,11 +26,27 @@ struct PlanningRequest {
   std::string cell_document;  // cell JSON (docs/formats/cell-json.md) the server runs with
 };
 
-// Progress as the planner reports it: bars planned of total, and the current bar.
+// One bar the planner finished, as the plan's report will say it (docs/formats/plan-json.md,
+// report.bars[]): `status` is "success" for a bar that planned and passed the verifier, else the
+// failure status of the report ("no_place_configuration", "no_transport_path", "cancelled", ...);
+// `message` is the report's `reason` for a failed bar (empty for a planned one); `reused` says the
+// plan is a translated twin's plan offset through the gantry axes (report: reused_from).
+struct FinishedBar {
+  std::int64_t bar = 0;  // the bar id (cage JSON / plan report `bar`)
+  std::string mark;      // the bar's mark, or "#id"
+  std::string status;
+  std::string message;
+  bool reused = false;
+};
+
+// Progress as the planner reports it: bars finished of total, the bar finished last, and every
+// bar finished since the previous call (each bar of the job is in exactly one call's
+// `bars_finished`, in the order the planner finished them).
 struct PlanningProgress {
   std::int64_t bars_done = 0;
   std::int64_t bars_total = 0;
   std::string current_bar;
+  std::vector<FinishedBar> bars_finished;
 };
 
 struct PlanningResult {
@@ -51,8 +67,11 @@ inline constexpr const char* kNoCellDescription =
     "the server has no cell description to plan in: start rebarcell-server with --cell FILE";
 
 // Runs the planner on one request. `stop` is requested when the job is cancelled or the server
-// shuts down: return kCancelled promptly. `progress` may be called from the calling thread
-// only, at most a few times per second. Thread-safe for concurrent calls on different requests.
+// shuts down: return kCancelled promptly. `progress` is called from the calling thread only, at
+// most every 100 ms and only when something changed, and once more before RunPlanning returns
+// if any bar finished since the previous call (so every finished bar is reported before the
+// result, also when the job is cancelled). Thread-safe for concurrent calls on different
+// requests.
 PlanningResult RunPlanning(const PlanningRequest& request, const std::stop_token& stop,
                            const std::function<void(const PlanningProgress&)>& progress);
 

@@ -110,6 +110,7 @@ std::vector<RouteSpec> Service::Routes() {
       {"DELETE", "/api/v1/cages/{cage}", "deleteCage", kEngineers, with_auth({204, 400, 404, 409}), false},
       {"GET", "/api/v1/cages/{cage}/geometry", "getCageGeometry", kReaders, with_auth({200, 400, 404, 422}), false},
       {"GET", "/api/v1/cages/{cage}/twin", "getTwin", kReaders, with_auth({200, 304, 400, 404}), false},
+      {"GET", "/api/v1/cages/{cage}/plans", "listPlans", kReaders, with_auth({200, 400, 404}), false},
       {"POST", "/api/v1/cages/{cage}/plans", "startPlanning", kEngineers, with_auth({202, 400, 404, 409, 422}), false},
       {"GET", "/api/v1/jobs/{job}", "getJob", kReaders, with_auth({200, 400, 404}), false},
       {"DELETE", "/api/v1/jobs/{job}", "cancelJob", kEngineers, with_auth({200, 400, 404, 409}), false},
@@ -120,7 +121,7 @@ std::vector<RouteSpec> Service::Routes() {
       {"POST", "/api/v1/executions", "startExecution", kCells, with_auth({201, 400, 404, 409, 422}), false},
       {"GET", "/api/v1/executions/{execution}", "getExecution", {Role::kViewer, Role::kEngineer, Role::kCell}, with_auth({200, 400, 404}), false},
       {"POST", "/api/v1/executions/{execution}/events", "postExecutionEvents", kCells, with_auth({200, 400, 404, 409, 422}), false},
-      {"POST", "/api/v1/executions/{execution}/replan", "replanExecution", kEngineers, with_auth({202, 400, 404, 409}), false},
+      {"POST", "/api/v1/executions/{execution}/replan", "replanExecution", kEngineers, with_auth({202, 400, 404, 409, 422}), false},
       {"GET", "/api/v1/stream", "openStream", kReaders, with_auth({101, 400, 426}), false},
   };
   return r;
@@ -140,6 +141,7 @@ Service::Service(storage::Store& store, ServiceOptions options)
       {"deleteCage", &Service::DeleteCage},
       {"getCageGeometry", &Service::GetCageGeometry},
       {"getTwin", &Service::GetTwin},
+      {"listPlans", &Service::ListPlans},
       {"startPlanning", &Service::StartPlanning},
       {"getJob", &Service::GetJob},
       {"cancelJob", &Service::CancelJob},

@@ -132,6 +132,7 @@ class Service {
   Response GetCageGeometry(Context& c);
   Response DeleteCage(Context& c);
   Response GetTwin(Context& c);
+  Response ListPlans(Context& c);
   Response StartPlanning(Context& c);
   Response GetJob(Context& c);
   Response CancelJob(Context& c);

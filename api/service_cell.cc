@@ -147,7 +147,28 @@ Response Service::StartExecution(Context& c) {
   }
   if (!cell) return ValidationProblem({{"/cell", "required when the token is not bound to a cell"}});
   auto execution = store_.StartExecution(storage::ProgramId(*program), *cell);
-  if (!execution) return StoreProblem(execution.error());
+  if (!execution) {
+    if (execution.error().code == storage::ErrorCode::kConflict) {
+      // The cell runs (or has paused) another execution: say which, so that the cell PC can
+      // resume it (GET /executions/{id}, then its events) instead of starting over.
+      auto active = store_.ActiveExecutionForCell(*cell);
+      if (active && active->has_value()) {
+        const storage::Execution& e = **active;
+        const json extra{{"running_execution", e.id.value()},
+                         {"running_execution_state", std::string(storage::ToString(e.state))},
+                         {"running_program_id", e.program.value()},
+                         {"running_plan_id", e.plan.value()},
+                         {"links", {{"running_execution", "/api/v1/executions/" + std::to_string(e.id.value())}}}};
+        return ProblemResponse(409, "execution-running", "Conflict",
+                               "the cell already runs execution " + std::to_string(e.id.value()) +
+                                   (e.state == storage::ExecutionState::kPaused ? " (paused)" : "") +
+                                   ": resume it (its events continue its cell_seq), or end it before starting another",
+                               {{"/program_id", "the cell is busy with execution " + std::to_string(e.id.value())}},
+                               extra.dump());
+      }
+    }
+    return StoreProblem(execution.error());
+  }
   auto r = JsonResponse(201, ExecutionJson(*execution));
   r.set("Location", "/api/v1/executions/" + std::to_string(execution->id.value()));
   return r;
@@ -261,8 +282,11 @@ Response Service::PostExecutionEvents(Context& c) {
     return Forbidden("execution " + std::to_string(*id) + " runs on another cell");
   auto result = store_.IngestCellEvents(execution->id, batch);
   if (!result) return StoreProblem(result.error());
+  json notes = json::array();
+  for (const auto& [seq, note] : result->notes) notes.push_back({{"cell_seq", seq}, {"note", note}});
   return JsonResponse(200, json{{"applied", result->applied},
                                 {"duplicates", result->duplicates},
+                                {"notes", std::move(notes)},
                                 {"last_event_seq", result->last_event.value() > 0 ? json(result->last_event.value()) : json(nullptr)}});
 }
 

@@ -1,5 +1,7 @@
 // Planning routes: start a planning job (Idempotency-Key), jobs, plans (ETag), programs,
 // approval (If-Match).
+#include <charconv>
+
 #include "api/json_codec.h"
 #include "api/planning_job.h"
 #include "api/program_export.h"
@@ -56,7 +58,60 @@ json PlanJson(const storage::Plan& p) {
               {"document", ParsedOrString(p.document)}};
 }
 
+// One item of GET /api/v1/cages/{id}/plans.
+json PlanSummaryJson(const storage::PlanSummary& s) {
+  const storage::Plan& p = s.plan;
+  auto opt = [](const auto& v) { return v ? json(*v) : json(nullptr); };
+  json item{{"id", p.id.value()},
+            {"cage_id", p.cage.value()},
+            {"cage_version", p.cage_version.value()},
+            {"job_id", p.job ? json(p.job->value()) : json(nullptr)},
+            {"created_at", FormatTime(p.created_at)},
+            {"content_hash", p.content_hash},
+            {"bars_total", opt(s.bars_total)},
+            {"bars_planned", opt(s.bars_planned)},
+            {"bars_failed", opt(s.bars_failed)},
+            {"verified", s.verified.value_or(false)},
+            {"approved", p.approval.has_value()},
+            {"approval", p.approval ? ApprovalJson(*p.approval) : json(nullptr)},
+            {"replans_execution_id", p.replans_execution ? json(p.replans_execution->value()) : json(nullptr)},
+            {"links", {{"self", "/api/v1/plans/" + std::to_string(p.id.value())}}}};
+  if (p.job) item["links"]["job"] = "/api/v1/jobs/" + std::to_string(p.job->value());
+  return item;
+}
+
 }  // namespace
+
+Response Service::ListPlans(Context& c) {
+  std::vector<FieldProblem> problems;
+  auto id = ParseId(c.params["cage"], "/path/cage", problems);
+  int limit = 50;
+  if (auto l = c.Query("limit")) {
+    auto [p, ec] = std::from_chars(l->data(), l->data() + l->size(), limit);
+    if (ec != std::errc() || p != l->data() + l->size() || limit < 1 || limit > 1000) {
+      problems.push_back({"/query/limit", "expected an integer from 1 to 1000, got '" + l->substr(0, 64) + "'"});
+    }
+  }
+  std::optional<storage::PlanId> cursor;
+  if (auto cur = c.Query("cursor")) {
+    if (auto after = ParseId(*cur, "/query/cursor", problems)) cursor = storage::PlanId(*after);
+  }
+  if (!problems.empty()) return ValidationProblem(problems);
+  auto page = store_.ListPlansForCage(storage::CageId(*id), cursor, limit);
+  if (!page) return StoreProblem(page.error());
+  json items = json::array();
+  for (const auto& s : page->items) items.push_back(PlanSummaryJson(s));
+  json body{{"items", std::move(items)}};
+  if (page->next_cursor) {
+    const auto next = std::to_string(page->next_cursor->value());
+    body["next_cursor"] = next;
+    body["links"] = {{"next", "/api/v1/cages/" + std::to_string(*id) + "/plans?cursor=" + next +
+                                  "&limit=" + std::to_string(limit)}};
+  } else {
+    body["next_cursor"] = nullptr;
+  }
+  return JsonResponse(200, body);
+}
 
 Response Service::StartPlanning(Context& c) {
   std::vector<FieldProblem> problems;
@@ -319,7 +374,37 @@ Response Service::ReplanExecution(Context& c) {
       problems.push_back({"/" + it.key(), "unknown field; allowed: seed, threads"});
     }
   }
+  std::optional<storage::IdempotencyKey> key;
+  if (auto k = c.request.header("Idempotency-Key")) {
+    if (k->empty() || k->size() > 255) {
+      problems.push_back({"/headers/Idempotency-Key", "a key has 1 to 255 characters"});
+    } else if (id) {
+      key = storage::IdempotencyKey{"POST /api/v1/executions/{execution}/replan", std::string(*k),
+                                    storage::Sha256Hex("execution " + std::to_string(*id) + "\n" + c.request.body)};
+    }
+  }
   if (!problems.empty()) return ValidationProblem(problems);
+  auto key_reused = [&](const storage::Error& e) {
+    return ProblemResponse(422, "idempotency-key-reused", "Unprocessable Content",
+                           "the Idempotency-Key '" + key->key.substr(0, 100) + "' was already used for a different request",
+                           {{"/headers/Idempotency-Key", e.message}});
+  };
+  auto accepted = [](const storage::EnqueueResult& e) {
+    auto r = JsonResponse(202, JobJson(e.job));
+    r.set("Location", "/api/v1/jobs/" + std::to_string(e.job.id.value()));
+    if (!e.created) r.set("Idempotent-Replayed", "true");
+    return r;
+  };
+  if (key) {
+    // A replayed key answers with its job whatever happened since (the execution may be
+    // superseded by that very job's plan by now).
+    auto found = store_.FindJobByIdempotencyKey(*key);
+    if (!found) {
+      if (found.error().code == storage::ErrorCode::kConflict) return key_reused(found.error());
+      return StoreProblem(found.error());
+    }
+    if (found->has_value()) return accepted({**found, false});
+  }
   auto execution = store_.GetExecution(storage::ExecutionId(*id));
   if (!execution) return StoreProblem(execution.error());
   const std::string what = "execution " + std::to_string(*id);
@@ -383,11 +468,13 @@ Response Service::ReplanExecution(Context& c) {
   job.params = params.dump();
   job.cage = plan->cage;
   job.max_attempts = 3;
+  job.idempotency = key;  // a concurrent request with the same key gets this job (created=false)
   auto enqueued = store_.EnqueueJob(job);
-  if (!enqueued) return StoreProblem(enqueued.error());
-  auto r = JsonResponse(202, JobJson(enqueued->job));
-  r.set("Location", "/api/v1/jobs/" + std::to_string(enqueued->job.id.value()));
-  return r;
+  if (!enqueued) {
+    if (enqueued.error().code == storage::ErrorCode::kConflict && key) return key_reused(enqueued.error());
+    return StoreProblem(enqueued.error());
+  }
+  return accepted(*enqueued);
 }
 
 }  // namespace rebarcell::api

@@ -262,6 +262,17 @@ DROP TABLE cell_events;
 ALTER TABLE cell_events_v3 RENAME TO cell_events;
 )sql";
 
+// Version 4: indexes for the twin's check that a tie_made names a tie not made yet (the tie's
+// earlier tie_made, and the bar's last pick, without scanning the execution's events). The tie
+// index covers the query: SQLite prefers a covering index over the primary key of a WITHOUT
+// ROWID table (EXPLAIN QUERY PLAN: "USING COVERING INDEX cell_events_by_tie").
+constexpr const char* kMigration4 = R"sql(
+CREATE INDEX cell_events_by_tie ON cell_events(execution_id, bar_id, tie_id, kind, event_seq)
+  WHERE tie_id IS NOT NULL;
+CREATE INDEX cell_events_picks ON cell_events(execution_id, bar_id, event_seq)
+  WHERE kind = 'bar_picked';
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& Migrations() {
@@ -269,6 +280,7 @@ const std::vector<Migration>& Migrations() {
       {1, "cages, cells, jobs, events, tokens, idempotency keys", kMigration1},
       {2, "plans, approvals, programs, executions, twin, cell events", kMigration2},
       {3, "paused executions, replans, bar state requested, cell event kinds", kMigration3},
+      {4, "cell event indexes for repeated tie_made", kMigration4},
   };
   return kAll;
 }

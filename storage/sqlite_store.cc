@@ -72,8 +72,7 @@ class Json {
   Json& Add(std::string_view key, int value) { return Raw(key, std::to_string(value)); }
   Json& Add(std::string_view key, bool value) { return Raw(key, value ? "true" : "false"); }
   std::string str() const { return "{" + body_ + "}"; }
-
- private:
+  // `value` must be JSON text already (an array or object built by the caller).
   Json& Raw(std::string_view key, const std::string& value) {
     if (!body_.empty()) body_ += ',';
     body_ += JsonString(key);
@@ -81,6 +80,8 @@ class Json {
     body_ += value;
     return *this;
   }
+
+ private:
   std::string body_;
 };
 
@@ -686,6 +687,22 @@ class SqliteStore final : public Store {
   }
 
   // ---- jobs ----
+  Result<std::optional<Job>> FindJobByIdempotencyKey(const IdempotencyKey& k) override {
+    return Read([&](Connection& c) -> std::optional<Job> {
+      Statement s = c.Prepare(
+          "SELECT id, idempotency_request_hash FROM jobs WHERE idempotency_route = ? AND "
+          "idempotency_key = ?");
+      s.Bind(1, k.route).Bind(2, k.key);
+      if (!s.Step()) return std::nullopt;
+      if (s.Text(1) != k.request_hash) {
+        Fail(ErrorCode::kConflict, "Idempotency-Key '" + k.key + "' was already used on " +
+                                       k.route + " for a different request");
+      }
+      const JobId id(s.Int(0));
+      return LoadJob(c, id);
+    });
+  }
+
   Result<EnqueueResult> EnqueueJob(const NewJob& job) override {
     return Write([&](WriteCtx& w) {
       if (job.kind.empty() || job.kind.size() > 64) {
@@ -826,6 +843,18 @@ class SqliteStore final : public Store {
       p.Add("type", "job.progress").Add("job_id", job.value());
       if (j.cage) p.Add("cage_id", j.cage->value());
       p.Add("done", progress.done).Add("total", progress.total).Add("note", progress.note);
+      std::string finished = "[";
+      for (const JobBarOutcome& b : progress.bars_finished) {
+        if (finished.size() > 1) finished += ',';
+        finished += Json()
+                        .Add("bar", b.bar.value())
+                        .Add("mark", b.mark)
+                        .Add("status", b.status)
+                        .Add("message", b.message)
+                        .Add("reused", b.reused)
+                        .str();
+      }
+      p.Raw("bars_finished", finished + "]");
       return w.Append("job", EntityOf("job", job.value()), p.str());
     });
   }
@@ -1097,6 +1126,51 @@ class SqliteStore final : public Store {
       std::vector<Plan> out;
       while (s.Step()) out.push_back(ReadPlanMeta(s));
       return out;
+    });
+  }
+
+  Result<PlanPage> ListPlansForCage(CageId cage, std::optional<PlanId> cursor,
+                                    int limit) override {
+    return Read([&](Connection& c) {
+      CheckLimit(limit, 1000);
+      {
+        Statement s = c.Prepare("SELECT 1 FROM cages WHERE id = ?");
+        s.Bind(1, cage.value());
+        if (!s.Step()) {
+          Fail(ErrorCode::kNotFound, "cage " + std::to_string(cage.value()) + " does not exist");
+        }
+      }
+      // The report's totals, read by SQLite's JSON functions (only when the report is JSON and
+      // the value has the expected type), so that no report text leaves the database.
+      auto total = [](const char* key) {
+        return std::string(", CASE WHEN json_valid(p.report) AND json_type(p.report, '$.") + key +
+               "') = 'integer' THEN json_extract(p.report, '$." + key + "') END";
+      };
+      Statement s = c.Prepare(
+          std::string("SELECT ") + kPlanCols + total("bars_total") + total("bars_planned") +
+          total("bars_failed") +
+          ", CASE WHEN json_valid(p.report) AND json_type(p.report, '$.verified') IN ('true', "
+          "'false') THEN json_extract(p.report, '$.verified') END"
+          " FROM plans p JOIN cage_versions v ON v.id = p.cage_version_id LEFT JOIN approvals a "
+          "ON a.plan_id = p.id WHERE v.cage_id = ? AND p.id < ? ORDER BY p.id DESC LIMIT ?");
+      s.Bind(1, cage.value())
+          .Bind(2, cursor ? cursor->value() : INT64_MAX)
+          .Bind(3, limit + 1);
+      PlanPage page;
+      while (s.Step()) {
+        PlanSummary p;
+        p.plan = ReadPlanMeta(s);
+        p.bars_total = s.OptInt(11);
+        p.bars_planned = s.OptInt(12);
+        p.bars_failed = s.OptInt(13);
+        if (auto v = s.OptInt(14)) p.verified = *v != 0;
+        page.items.push_back(std::move(p));
+      }
+      if (static_cast<int>(page.items.size()) > limit) {
+        page.items.pop_back();
+        page.next_cursor = page.items.back().plan.id;
+      }
+      return page;
     });
   }
 
@@ -1382,6 +1456,17 @@ class SqliteStore final : public Store {
     });
   }
 
+  Result<std::optional<Execution>> ActiveExecutionForCell(CellId cell) override {
+    return Read([&](Connection& c) -> std::optional<Execution> {
+      Statement s = c.Prepare(std::string(kExecutionSelect) +
+                              "WHERE e.cell_id = ? AND e.state = 'running' ORDER BY e.id DESC "
+                              "LIMIT 1");
+      s.Bind(1, cell.value());
+      if (!s.Step()) return std::nullopt;
+      return ReadExecution(s);
+    });
+  }
+
   Result<IngestResult> IngestCellEvents(ExecutionId execution,
                                         const std::vector<CellEvent>& batch) override {
     return Write([&](WriteCtx& w) {
@@ -1461,7 +1546,7 @@ class SqliteStore final : public Store {
           Fail(ErrorCode::kInvalidArgument, where + ": a tie id is required");
         }
         EventSeq seq;
-        if (has_bar) seq = ApplyBarEvent(w, ex, ev, where);
+        if (has_bar) seq = ApplyBarEvent(w, ex, ev, where, out.notes);
         switch (ev.kind) {
           case CellEventKind::kProgramAccepted: {
             if (ex.accepted_at) {
@@ -1594,9 +1679,26 @@ class SqliteStore final : public Store {
     });
   }
 
-  // Applies one bar event to the twin; returns the seq of the "twin" event it appends.
+  // The cell_seq of the tie_made event of this execution that already made `tie` of `bar` since
+  // the bar was last picked (a re-picked bar is tied anew), or nullopt.
+  std::optional<std::int64_t> TieMadeBefore(Connection& c, ExecutionId execution, model::RebarId bar,
+                                            model::TieId tie) {
+    Statement s = c.Prepare(
+        "SELECT cell_seq FROM cell_events WHERE execution_id = ?1 AND bar_id = ?2 AND tie_id = ?3 "
+        "AND kind IN ('tie_made', 'tie_done') AND event_seq > COALESCE((SELECT MAX(event_seq) "
+        "FROM cell_events WHERE execution_id = ?1 AND bar_id = ?2 AND kind = 'bar_picked'), 0) "
+        "ORDER BY event_seq LIMIT 1");
+    s.Bind(1, execution.value()).Bind(2, bar.value()).Bind(3, tie.value());
+    if (!s.Step()) return std::nullopt;
+    return s.Int(0);
+  }
+
+  // Applies one bar event to the twin; returns the seq of the "twin" event it appends. A
+  // tie_made for a tie the bar already has (another cell_seq: the cell reported it twice) changes
+  // nothing; its event carries `ignored` and a note, which is also added to `notes`.
   EventSeq ApplyBarEvent(WriteCtx& w, const Execution& ex, const CellEvent& ev,
-                         const std::string& where) {
+                         const std::string& where,
+                         std::vector<std::pair<std::int64_t, std::string>>& notes) {
     BarState state;
     int done = 0;
     int total = 0;
@@ -1629,6 +1731,31 @@ class SqliteStore final : public Store {
       }
       return false;
     };
+    if (ev.kind == CellEventKind::kTieDone && ev.tie) {
+      if (auto first = TieMadeBefore(w.c, ex.id, ev.bar, *ev.tie)) {
+        // Ties k of n never exceed n and a tie counts once, however often it is reported.
+        const std::string note = "tie " + std::to_string(ev.tie->value()) + " of bar " +
+                                 std::to_string(ev.bar.value()) +
+                                 " was already made (cell_seq " + std::to_string(*first) +
+                                 "): the repeat is stored and ignored by the twin";
+        notes.emplace_back(ev.cell_seq, note);
+        Json p;
+        p.Add("type", "bar.updated")
+            .Add("execution_id", ex.id.value())
+            .Add("cage_version_id", ex.cage_version.value())
+            .Add("cell_seq", ev.cell_seq)
+            .Add("event", ToString(ev.kind))
+            .Add("bar_id", ev.bar.value())
+            .Add("state", ToString(state))
+            .Add("ties_done", done)
+            .Add("ties_total", total)
+            .Add("tie_id", ev.tie->value())
+            .Add("ignored", true)
+            .Add("note", note);
+        if (!reason.empty()) p.Add("reason", reason);
+        return w.Append("twin", EntityOf("cage_version", ex.cage_version.value()), p.str());
+      }
+    }
     switch (ev.kind) {
       case CellEventKind::kBarRequested:
         if (!in({BarState::kApproved, BarState::kFailed})) refuse();

@@ -62,6 +62,9 @@ class Store {
   // when it differs (the key was reused for another request).
   virtual Result<EnqueueResult> EnqueueJob(const NewJob& job) = 0;
   virtual Result<Job> GetJob(JobId job) = 0;  // kNotFound if absent
+  // The job enqueued under (key.route, key.key), or nullopt when there is none; kConflict when
+  // it was enqueued for another request (its request_hash differs from key.request_hash).
+  virtual Result<std::optional<Job>> FindJobByIdempotencyKey(const IdempotencyKey& key) = 0;
   // Jobs of a cage, newest first (at most `limit`, 1..1000).
   virtual Result<std::vector<Job>> ListJobsForCage(CageId cage, int limit) = 0;
   // Claims the oldest queued job (of one of `kinds`; any kind when empty): running, attempts + 1,
@@ -108,6 +111,10 @@ class Store {
   virtual Result<Plan> GetPlan(PlanId plan) = 0;  // with its approval; kNotFound if absent
   // Plans of a cage version without their document and report texts, newest first.
   virtual Result<std::vector<Plan>> ListPlans(CageVersionId version) = 0;
+  // Plans of every version of a cage, newest first, with their report totals: those with
+  // id < `cursor` (all when nullopt), at most `limit` (1..1000, else kInvalidArgument).
+  // kNotFound if the cage does not exist.
+  virtual Result<PlanPage> ListPlansForCage(CageId cage, std::optional<PlanId> cursor, int limit) = 0;
   // Compare-and-set approval: succeeds only if the plan's content hash equals `expected_hash` and
   // the plan is not approved yet; then records who and when, moves its planned bars to approved
   // and appends a "plan" event. kStale on a hash mismatch, kConflict when already approved (the
@@ -141,6 +148,9 @@ class Store {
   // "execution" event.
   virtual Result<Execution> StartExecution(ProgramId program, CellId cell) = 0;
   virtual Result<Execution> GetExecution(ExecutionId execution) = 0;  // kNotFound if absent
+  // The execution `cell` is running or has paused (the one StartExecution's kConflict is about),
+  // or nullopt when it runs none.
+  virtual Result<std::optional<Execution>> ActiveExecutionForCell(CellId cell) = 0;
   // Applies a batch of cell events in one transaction: an event whose cell_seq was seen for this
   // execution is a duplicate (acknowledged, not applied; kConflict if it differs from the first
   // one); each new one updates the twin and appends a "twin" or "execution" event. A pausing

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/model/ids.h"
@@ -171,10 +172,21 @@ struct NewJob {
   std::optional<IdempotencyKey> idempotency;
 };
 
+// A bar a planning job finished since its previous progress event (api/planning_job.h
+// FinishedBar): carried by the job.progress event only, not kept in the job row.
+struct JobBarOutcome {
+  model::RebarId bar;
+  std::string mark;
+  std::string status;   // "success" or the plan report's failure status
+  std::string message;  // the report's reason for a failed bar; empty otherwise
+  bool reused = false;
+};
+
 struct JobProgress {
   std::int64_t done = 0;   // e.g. bars planned
   std::int64_t total = 0;  // e.g. bars in the cage
   std::string note;        // e.g. "bar 12"
+  std::vector<JobBarOutcome> bars_finished;  // event payload only ("bars_finished")
 };
 
 struct Job {
@@ -260,6 +272,20 @@ struct Plan {
   std::optional<ExecutionId> replans_execution;  // see NewPlan
 };
 
+// A plan as the plan list of a cage shows it: its row without document and report texts, with
+// the totals its report states (nullopt when the report does not state them, e.g. a report that
+// is not JSON).
+struct PlanSummary {
+  Plan plan;  // document and report empty
+  std::optional<std::int64_t> bars_total, bars_planned, bars_failed;
+  std::optional<bool> verified;
+};
+
+struct PlanPage {
+  std::vector<PlanSummary> items;
+  std::optional<PlanId> next_cursor;  // pass as `cursor` for the next page; nullopt: last page
+};
+
 struct Program {
   ProgramId id;
   PlanId plan;
@@ -312,6 +338,8 @@ struct CellEvent {
 struct IngestResult {
   std::vector<std::int64_t> applied;     // cell_seq of events applied now, in batch order
   std::vector<std::int64_t> duplicates;  // cell_seq of events that were already applied
+  // Applied events the twin ignored, with why (cell_seq, note): a tie_made for a tie already made.
+  std::vector<std::pair<std::int64_t, std::string>> notes;
   EventSeq last_event;  // seq of the last event appended (EventSeq(0) when none was)
 };
 

@@ -321,5 +321,247 @@ TEST_F(ServiceTest, EventsReadBackInSeqOrderAsStreamMessages) {
   EXPECT_EQ(service_->hub().latest_seq(), events.back().seq);
 }
 
+// GET /api/v1/cages/{id}/plans: every version's plans, newest first, cursor-paginated, each with
+// what the dashboard lists (no document, no report).
+TEST_F(ServiceTest, PlansOfACageArePagedNewestFirstWithTheirReportTotals) {
+  const auto cage = MakeCage();
+  const auto other = MakeCage();
+  auto insert = [&](const storage::Cage& c, const std::string& report) {
+    storage::NewPlan p;
+    p.cage_version = c.latest.id;
+    p.document = "{\"test_fixture_plan\":" + std::to_string(report.size()) + "}";
+    p.report = report;
+    p.bars = {{model::RebarId(0), 1}};
+    return store_->InsertPlan(p).value();
+  };
+  const auto verified = insert(cage, R"({"verified":true,"bars_total":3,"bars_planned":3,"bars_failed":0})");
+  const auto failed = insert(cage, R"({"verified":false,"bars_total":3,"bars_planned":2,"bars_failed":1})");
+  insert(other, R"({"verified":true,"bars_total":1,"bars_planned":1,"bars_failed":0})");
+  const auto unreadable = insert(cage, "not json");
+  ASSERT_TRUE(store_->ApprovePlan(verified.id, verified.content_hash, "token/7").ok());
+
+  const std::string base = "/api/v1/cages/" + std::to_string(cage.id.value()) + "/plans";
+  auto r = Call("GET", base + "?limit=2", viewer_);
+  ASSERT_EQ(r.status, 200) << r.body;
+  json page = Json(r);
+  ASSERT_EQ(page["items"].size(), 2u);
+  EXPECT_EQ(page["items"][0]["id"], unreadable.id.value());
+  EXPECT_EQ(page["items"][1]["id"], failed.id.value());
+  ASSERT_TRUE(page["next_cursor"].is_string());
+  EXPECT_EQ(page["next_cursor"], std::to_string(failed.id.value()));
+  EXPECT_EQ(page["links"]["next"], base + "?cursor=" + std::to_string(failed.id.value()) + "&limit=2");
+  // A report that is not JSON states nothing.
+  EXPECT_TRUE(page["items"][0]["bars_total"].is_null());
+  EXPECT_EQ(page["items"][0]["verified"], false);
+  EXPECT_EQ(page["items"][1]["bars_planned"], 2);
+  EXPECT_EQ(page["items"][1]["bars_failed"], 1);
+  EXPECT_EQ(page["items"][1]["approved"], false);
+  EXPECT_TRUE(page["items"][1]["approval"].is_null());
+
+  r = Call("GET", page["links"]["next"].get<std::string>(), engineer_);
+  ASSERT_EQ(r.status, 200) << r.body;
+  page = Json(r);
+  ASSERT_EQ(page["items"].size(), 1u);
+  EXPECT_TRUE(page["next_cursor"].is_null());
+  const json& item = page["items"][0];
+  EXPECT_EQ(item["id"], verified.id.value());
+  EXPECT_EQ(item["cage_id"], cage.id.value());
+  EXPECT_EQ(item["cage_version"], cage.latest.id.value());
+  EXPECT_TRUE(item["job_id"].is_null());
+  EXPECT_EQ(item["content_hash"], verified.content_hash);
+  EXPECT_TRUE(item["created_at"].is_string());
+  EXPECT_EQ(item["bars_total"], 3);
+  EXPECT_EQ(item["bars_planned"], 3);
+  EXPECT_EQ(item["bars_failed"], 0);
+  EXPECT_EQ(item["verified"], true);
+  EXPECT_EQ(item["approved"], true);
+  EXPECT_EQ(item["approval"]["approved_by"], "token/7");
+  EXPECT_EQ(item["links"]["self"], "/api/v1/plans/" + std::to_string(verified.id.value()));
+  EXPECT_FALSE(item.contains("document"));
+  EXPECT_FALSE(item.contains("report"));
+
+  EXPECT_EQ(Call("GET", "/api/v1/cages/999/plans", viewer_).status, 404);
+  EXPECT_EQ(Call("GET", base + "?limit=0", viewer_).status, 400);
+  EXPECT_EQ(Call("GET", base + "?cursor=abc", viewer_).status, 400);
+  EXPECT_EQ(Call("GET", base, cell1_).status, 403);
+  EXPECT_EQ(Call("GET", base, "").status, 401);
+}
+
+// A plan with a program, approved, of `bars` bars with `ties` ties each; its document lists the
+// bars as a plan document does (for replanning).
+class CellFlowTest : public ServiceTest {
+ protected:
+  void SetUp() override {
+    ServiceTest::SetUp();
+    cage_ = MakeCage(2);
+    storage::NewPlan p;
+    p.cage_version = cage_.latest.id;
+    p.document = R"({"test_fixture_plan":true,"bars":[{"bar_id":0},{"bar_id":1}]})";
+    p.report = R"({"note":"inserted by the test","verified":true})";
+    p.bars = {{model::RebarId(0), 2}, {model::RebarId(1), 2}};
+    plan_ = store_->InsertPlan(p).value();
+    program_ = store_->PutProgram(plan_.id, storage::ProgramFormat::kJson, "{\"fixture_program\":true}").value().id.value();
+    ASSERT_TRUE(store_->ApprovePlan(plan_.id, plan_.content_hash, "test").ok());
+  }
+  std::int64_t Start() {
+    auto r = Call("POST", "/api/v1/executions", cell1_, json{{"program_id", program_}}.dump());
+    EXPECT_EQ(r.status, 201) << r.body;
+    return Json(r)["id"].get<std::int64_t>();
+  }
+  Response Post(std::int64_t execution, const std::string& events) {
+    return Call("POST", "/api/v1/executions/" + std::to_string(execution) + "/events", cell1_,
+                "{\"events\":" + events + "}");
+  }
+  json Bar(int bar) {
+    return Json(Call("GET", "/api/v1/cages/" + std::to_string(cage_.id.value()) + "/twin", viewer_))["bars"][bar];
+  }
+  // The stream events appended for the given cell_seq of an execution, as (topic, type).
+  std::vector<std::pair<std::string, std::string>> EventsOf(std::int64_t execution, std::int64_t cell_seq) {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (const auto& e : store_->ReadEventsAfter(storage::EventSeq(0), {}, 10000).value()) {
+      const json p = json::parse(e.payload, nullptr, false);
+      if (p.is_object() && p.value("execution_id", std::int64_t{-1}) == execution &&
+          p.value("cell_seq", std::int64_t{-1}) == cell_seq) {
+        out.emplace_back(e.topic, p["type"].get<std::string>());
+      }
+    }
+    return out;
+  }
+  storage::Cage cage_;
+  storage::Plan plan_;
+  std::int64_t program_ = 0;
+};
+
+TEST_F(CellFlowTest, StartingAnExecutionWhileOneRunsNamesTheRunningOne) {
+  const std::int64_t execution = Start();
+  auto r = Call("POST", "/api/v1/executions", cell1_, json{{"program_id", program_}}.dump());
+  ASSERT_EQ(r.status, 409) << r.body;
+  EXPECT_EQ(Header(r, "Content-Type"), kProblemContentType);
+  json body = Json(r);
+  EXPECT_EQ(body["type"], "urn:rebarcell:problem:execution-running");
+  EXPECT_EQ(body["running_execution"], execution);
+  EXPECT_EQ(body["running_execution_state"], "running");
+  EXPECT_EQ(body["running_program_id"], program_);
+  EXPECT_EQ(body["running_plan_id"], plan_.id.value());
+  EXPECT_EQ(body["links"]["running_execution"], "/api/v1/executions/" + std::to_string(execution));
+  // Paused, it still holds the cell, and says so.
+  ASSERT_EQ(Post(execution, R"([{"cell_seq":1,"kind":"estop"}])").status, 200);
+  body = Json(Call("POST", "/api/v1/executions", cell1_, json{{"program_id", program_}}.dump()));
+  EXPECT_EQ(body["status"], 409);
+  EXPECT_EQ(body["running_execution"], execution);
+  EXPECT_EQ(body["running_execution_state"], "paused");
+  // Once it ended, the cell starts anew.
+  ASSERT_EQ(Post(execution, R"([{"cell_seq":2,"kind":"program_failed","message":"operator stopped"}])").status, 200);
+  EXPECT_NE(Start(), execution);
+}
+
+TEST_F(CellFlowTest, ATieReportedAgainUnderAnotherCellSeqCountsOnce) {
+  const std::int64_t execution = Start();
+  auto r = Post(execution, R"([{"cell_seq":1,"kind":"bar_picked","bar":0},{"cell_seq":2,"kind":"bar_placed","bar":0},
+                               {"cell_seq":3,"kind":"tie_made","bar":0,"tie":5},{"cell_seq":4,"kind":"tie_made","bar":0,"tie":5}])");
+  ASSERT_EQ(r.status, 200) << r.body;
+  json body = Json(r);
+  EXPECT_EQ(body["applied"], json::array({1, 2, 3, 4})) << "acknowledged and stored";
+  ASSERT_EQ(body["notes"].size(), 1u);
+  EXPECT_EQ(body["notes"][0]["cell_seq"], 4);
+  EXPECT_NE(body["notes"][0]["note"].get<std::string>().find("tie 5 of bar 0 was already made (cell_seq 3)"), std::string::npos);
+  EXPECT_EQ(Bar(0)["ties_done"], 1);
+  EXPECT_EQ(Bar(0)["state"], "tying");
+  // The last tie, then both ties again (one on the tied bar): never more than n of n.
+  r = Post(execution, R"([{"cell_seq":5,"kind":"tie_made","bar":0,"tie":6},{"cell_seq":6,"kind":"tie_made","bar":0,"tie":6},
+                          {"cell_seq":7,"kind":"tie_made","bar":0,"tie":5}])");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(Json(r)["notes"].size(), 2u);
+  EXPECT_EQ(Bar(0)["ties_done"], 2);
+  EXPECT_EQ(Bar(0)["ties_total"], 2);
+  EXPECT_EQ(Bar(0)["state"], "tied");
+  // The repeat is in the event log, marked as ignored; the execution saw every cell_seq.
+  const auto events = store_->ReadEventsAfter(storage::EventSeq(0), {"twin"}, 1000).value();
+  int ignored = 0;
+  for (const auto& e : events) {
+    const json p = json::parse(e.payload);
+    if (p.value("ignored", false)) {
+      ++ignored;
+      EXPECT_TRUE(p["cell_seq"] == 4 || p["cell_seq"] == 6 || p["cell_seq"] == 7) << p.dump();
+      EXPECT_EQ(p["state"], p["cell_seq"] == 4 ? "tying" : "tied");
+    }
+  }
+  EXPECT_EQ(ignored, 3);
+  EXPECT_EQ(Json(Call("GET", "/api/v1/executions/" + std::to_string(execution), viewer_))["last_cell_seq"], 7);
+  // A resend of the repeat (same cell_seq) is a duplicate as always.
+  r = Post(execution, R"([{"cell_seq":4,"kind":"tie_made","bar":0,"tie":5}])");
+  EXPECT_EQ(Json(r)["duplicates"], json::array({4}));
+  // A bar picked again is tied anew: its ties count again.
+  r = Post(execution, R"([{"cell_seq":8,"kind":"bar_failed","bar":1,"message":"bent"},{"cell_seq":9,"kind":"bar_picked","bar":1},
+                          {"cell_seq":10,"kind":"bar_placed","bar":1},{"cell_seq":11,"kind":"tie_made","bar":1,"tie":7},
+                          {"cell_seq":12,"kind":"bar_failed","bar":1,"message":"slipped"},{"cell_seq":13,"kind":"bar_picked","bar":1},
+                          {"cell_seq":14,"kind":"bar_placed","bar":1},{"cell_seq":15,"kind":"tie_made","bar":1,"tie":7}])");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_TRUE(Json(r)["notes"].empty());
+  EXPECT_EQ(Bar(1)["ties_done"], 1);
+}
+
+// One stream event per thing an applied cell event changes: a bar event changes the bar (topic
+// twin, bar.updated); an execution event the execution (topic execution); a pausing event that
+// names a bar (tie_failed, fault with bar) changes both and so appends two events of two kinds,
+// bar.updated then execution.paused, with the same cell_seq (docs/api.md, "Stream events").
+TEST_F(CellFlowTest, EachAppliedCellEventAppendsOneEventPerTopicItChanges) {
+  const std::int64_t execution = Start();
+  auto r = Post(execution, R"([{"cell_seq":1,"kind":"program_accepted"},{"cell_seq":2,"kind":"bar_picked","bar":0},
+                               {"cell_seq":3,"kind":"bar_placed","bar":0},{"cell_seq":4,"kind":"tie_made","bar":0,"tie":0},
+                               {"cell_seq":5,"kind":"tie_failed","bar":0,"tie":1,"message":"wire jammed"}])");
+  ASSERT_EQ(r.status, 200) << r.body;
+  using Kinds = std::vector<std::pair<std::string, std::string>>;
+  EXPECT_EQ(EventsOf(execution, 1), (Kinds{{"execution", "execution.accepted"}}));
+  for (int seq : {2, 3, 4}) EXPECT_EQ(EventsOf(execution, seq), (Kinds{{"twin", "bar.updated"}})) << seq;
+  EXPECT_EQ(EventsOf(execution, 5), (Kinds{{"twin", "bar.updated"}, {"execution", "execution.paused"}}));
+  r = Post(execution, R"([{"cell_seq":6,"kind":"resumed"},{"cell_seq":7,"kind":"fault","message":"air pressure low"},
+                          {"cell_seq":8,"kind":"resumed"}])");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(EventsOf(execution, 6), (Kinds{{"execution", "execution.resumed"}}));
+  EXPECT_EQ(EventsOf(execution, 7), (Kinds{{"execution", "execution.paused"}}));
+  // A resend appends nothing.
+  r = Post(execution, R"([{"cell_seq":5,"kind":"tie_failed","bar":0,"tie":1,"message":"wire jammed"}])");
+  EXPECT_EQ(Json(r)["duplicates"], json::array({5}));
+  EXPECT_EQ(EventsOf(execution, 5).size(), 2u);
+}
+
+// POST /executions/{id}/replan honours Idempotency-Key as POST /cages/{id}/plans does.
+TEST_F(CellFlowTest, ReplanHonoursIdempotencyKey) {
+  const std::int64_t execution = Start();
+  ASSERT_EQ(Post(execution, R"([{"cell_seq":1,"kind":"bar_picked","bar":0},{"cell_seq":2,"kind":"bar_placed","bar":0},
+                                {"cell_seq":3,"kind":"tie_failed","bar":0,"tie":1,"message":"wire jammed"}])").status, 200);
+  const std::string target = "/api/v1/executions/" + std::to_string(execution) + "/replan";
+  auto r = Call("POST", target, engineer_, R"({"seed":1})", {{"Idempotency-Key", "k-1"}});
+  ASSERT_EQ(r.status, 202) << r.body;
+  const std::int64_t job = Json(r)["id"];
+  EXPECT_EQ(Header(r, "Idempotent-Replayed"), "");
+  EXPECT_EQ(Header(r, "Location"), "/api/v1/jobs/" + std::to_string(job));
+  // Same key, same body: the same job, said to be replayed; no second job.
+  r = Call("POST", target, engineer_, R"({"seed":1})", {{"Idempotency-Key", "k-1"}});
+  ASSERT_EQ(r.status, 202) << r.body;
+  EXPECT_EQ(Json(r)["id"], job);
+  EXPECT_EQ(Header(r, "Idempotent-Replayed"), "true");
+  EXPECT_EQ(store_->ListJobsForCage(cage_.id, 100).value().size(), 1u);
+  // Same key, another body (or another execution): 422, nothing enqueued.
+  r = Call("POST", target, engineer_, R"({"seed":2})", {{"Idempotency-Key", "k-1"}});
+  ASSERT_EQ(r.status, 422) << r.body;
+  EXPECT_EQ(Json(r)["type"], "urn:rebarcell:problem:idempotency-key-reused");
+  EXPECT_EQ(Call("POST", "/api/v1/executions/999/replan", engineer_, R"({"seed":1})", {{"Idempotency-Key", "k-1"}}).status, 422);
+  EXPECT_EQ(Call("POST", target, engineer_, "", {{"Idempotency-Key", std::string(300, 'k')}}).status, 400);
+  EXPECT_EQ(store_->ListJobsForCage(cage_.id, 100).value().size(), 1u);
+  // The key replays its job even after the execution moved on (resumed: no replan allowed now).
+  ASSERT_EQ(Post(execution, R"([{"cell_seq":4,"kind":"resumed"}])").status, 200);
+  EXPECT_EQ(Call("POST", target, engineer_, R"({"seed":1})").status, 409);
+  r = Call("POST", target, engineer_, R"({"seed":1})", {{"Idempotency-Key", "k-1"}});
+  ASSERT_EQ(r.status, 202) << r.body;
+  EXPECT_EQ(Json(r)["id"], job);
+  // Another key is another request.
+  ASSERT_EQ(Post(execution, R"([{"cell_seq":5,"kind":"estop"}])").status, 200);
+  r = Call("POST", target, engineer_, R"({"seed":1})", {{"Idempotency-Key", "k-2"}});
+  ASSERT_EQ(r.status, 202) << r.body;
+  EXPECT_NE(Json(r)["id"], job);
+}
+
 }  // namespace
 }  // namespace rebarcell::api

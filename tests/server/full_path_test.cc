@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -167,6 +168,8 @@ TEST_F(FullPathTest, UploadPlanApprovePullExecuteAndTheTwinFollows) {
   // execution and a twin update per bar event.
   std::set<std::string> types;
   std::int64_t last = 0, progress_total = 0, twin_updates = 0;
+  std::map<std::int64_t, int> bars_finished;  // bar id -> progress events naming it
+  bool job_finished = false;
   for (int i = 0; i < 500; ++i) {
     auto m = ws.Next(std::chrono::seconds(2));
     if (!m) break;
@@ -177,11 +180,23 @@ TEST_F(FullPathTest, UploadPlanApprovePullExecuteAndTheTwinFollows) {
     last = j["seq"];
     const std::string type = j["data"].value("type", "");
     types.insert(type);
-    if (type == "job.progress") progress_total = j["data"]["total"];
+    if (type == "job.progress") {
+      progress_total = j["data"]["total"];
+      EXPECT_FALSE(job_finished) << "a progress event after job.succeeded";
+      for (const json& b : j["data"]["bars_finished"]) {
+        ++bars_finished[b["bar"].get<std::int64_t>()];
+        EXPECT_EQ(b["status"], "success") << b.dump();
+        EXPECT_EQ(b["message"], "");
+      }
+    }
+    if (type == "job.succeeded") job_finished = true;
     if (type == "bar.updated" && j["data"]["execution_id"] == execution) ++twin_updates;
     if (type == "execution.succeeded") break;
   }
   EXPECT_EQ(progress_total, 7) << "planning progress (bars planned of total) is on the stream";
+  EXPECT_TRUE(job_finished);
+  EXPECT_EQ(bars_finished.size(), 7u) << "every bar's outcome is in the job's progress events";
+  for (const auto& [bar, n] : bars_finished) EXPECT_EQ(n, 1) << "bar " << bar << " reported " << n << " times";
   for (const char* t : {"job.progress", "plan.created", "plan.approved", "execution.started", "execution.accepted", "bar.updated", "execution.succeeded"}) {
     EXPECT_TRUE(types.count(t)) << t;
   }

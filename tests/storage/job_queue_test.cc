@@ -59,7 +59,7 @@ TEST_F(JobQueueTest, LifecycleQueuedRunningSucceeded) {
   EXPECT_EQ(claimed->lease_expires_at, clock_.Now() + seconds(30));
   EXPECT_FALSE(store_->ClaimNextJob("w2", seconds(30))->has_value());  // nothing else queued
 
-  auto seq = store_->UpdateJobProgress(id, "w1", {3, 10, "bar 3"}).value();
+  auto seq = store_->UpdateJobProgress(id, "w1", {3, 10, "bar 3", {}}).value();
   auto ev = store_->ReadEventsAfter(EventSeq(seq.value() - 1), {}, 1).value();
   ASSERT_EQ(ev.size(), 1u);
   EXPECT_NE(ev[0].payload.find("\"done\":3"), std::string::npos) << ev[0].payload;

@@ -108,9 +108,17 @@ void ExpectSeededRows(Store& store, int k) {
     auto ingested = store.IngestCellEvents(ExecutionId(1), {resend}).value();
     EXPECT_EQ(ingested.duplicates, std::vector<std::int64_t>{1});
     EXPECT_TRUE(ingested.applied.empty());
+    // The old tie (its kind under the name of version 2) counts: reported again under another
+    // cell_seq, it is stored and ignored by the twin.
+    CellEvent again = resend;
+    again.cell_seq = 2;
+    auto repeat = store.IngestCellEvents(ExecutionId(1), {again}).value();
+    EXPECT_EQ(repeat.applied, std::vector<std::int64_t>{2});
+    EXPECT_EQ(repeat.notes.size(), 1u);
+    EXPECT_EQ(store.GetTwin(CageVersionId(1))->bars[1].ties_done, 1);
     // The kinds of version 3 apply to old rows: a tie failure pauses it.
     CellEvent failed = resend;
-    failed.cell_seq = 2;
+    failed.cell_seq = 3;
     failed.kind = CellEventKind::kTieFailed;
     failed.tie = model::TieId(6);
     failed.reason = "wire jammed";
