@@ -1,5 +1,7 @@
 // Planning routes: start a planning job (Idempotency-Key), jobs, plans (ETag), programs,
 // approval (If-Match).
+#include <algorithm>
+
 #include "api/json_codec.h"
 #include "api/planning_job.h"
 #include "api/program_export.h"
@@ -56,35 +58,54 @@ json PlanJson(const storage::Plan& p) {
               {"document", ParsedOrString(p.document)}};
 }
 
+// The body of a request that starts a planning job: a JSON object, or empty. Checks "seed" and
+// "threads" and reports every member that is neither these nor one of `extra` (which the caller
+// reads from `body` itself).
+struct PlanningBody {
+  json body = json::object();
+  std::int64_t seed = 0;
+};
+PlanningBody ParsePlanningBody(const std::string& text, const std::vector<std::string>& extra,
+                               std::vector<FieldProblem>& problems) {
+  PlanningBody out;
+  if (!text.empty()) {
+    out.body = json::parse(text, nullptr, false);
+    if (out.body.is_discarded() || !out.body.is_object()) {
+      problems.push_back({"", "the body must be a JSON object (or empty)"});
+      out.body = json::object();
+    }
+  }
+  std::string allowed = "seed";
+  for (const std::string& e : extra) allowed += ", " + e;
+  allowed += ", threads";
+  for (auto it = out.body.begin(); it != out.body.end(); ++it) {
+    const std::string& key = it.key();
+    if (key == "seed") {
+      if (!it->is_number_unsigned()) problems.push_back({"/seed", "expected an integer >= 0"});
+      else out.seed = it->get<std::int64_t>();
+    } else if (key == "threads") {
+      if (!it->is_number_unsigned() || it->get<std::int64_t>() < 1 || it->get<std::int64_t>() > 256)
+        problems.push_back({"/threads", "expected an integer from 1 to 256"});
+    } else if (std::find(extra.begin(), extra.end(), key) == extra.end()) {
+      problems.push_back({"/" + key, "unknown field; allowed: " + allowed});
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Response Service::StartPlanning(Context& c) {
   std::vector<FieldProblem> problems;
   auto id = ParseId(c.params["cage"], "/path/cage", problems);
-  json body = json::object();
-  if (!c.request.body.empty()) {
-    body = json::parse(c.request.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object()) {
-      problems.push_back({"", "the body must be a JSON object (or empty)"});
-      body = json::object();
-    }
-  }
-  std::int64_t seed = 0;
+  const PlanningBody parsed = ParsePlanningBody(c.request.body, {"cage_version"}, problems);
+  const json& body = parsed.body;
+  const std::int64_t seed = parsed.seed;
   std::optional<std::int64_t> version_id;
-  for (auto it = body.begin(); it != body.end(); ++it) {
-    const std::string& key = it.key();
-    if (key == "seed") {
-      if (!it->is_number_unsigned()) problems.push_back({"/seed", "expected an integer >= 0"});
-      else seed = it->get<std::int64_t>();
-    } else if (key == "cage_version") {
-      if (!it->is_number_integer() || it->get<std::int64_t>() <= 0) problems.push_back({"/cage_version", "expected a positive version id"});
-      else version_id = it->get<std::int64_t>();
-    } else if (key == "threads") {
-      if (!it->is_number_unsigned() || it->get<std::int64_t>() < 1 || it->get<std::int64_t>() > 256)
-        problems.push_back({"/threads", "expected an integer from 1 to 256"});
-    } else {
-      problems.push_back({"/" + key, "unknown field; allowed: seed, cage_version, threads"});
-    }
+  if (body.contains("cage_version")) {
+    const json& v = body["cage_version"];
+    if (!v.is_number_integer() || v.get<std::int64_t>() <= 0) problems.push_back({"/cage_version", "expected a positive version id"});
+    else version_id = v.get<std::int64_t>();
   }
   std::optional<std::string> key;
   if (auto k = c.request.header("Idempotency-Key")) {
@@ -290,35 +311,12 @@ Response Service::ApprovePlan(Context& c) {
   return r;
 }
 
-}  // namespace rebarcell::api
-
-namespace rebarcell::api {
-
-using namespace internal;
-
 Response Service::ReplanExecution(Context& c) {
   std::vector<FieldProblem> problems;
   auto id = ParseId(c.params["execution"], "/path/execution", problems);
-  json body = json::object();
-  if (!c.request.body.empty()) {
-    body = json::parse(c.request.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object()) {
-      problems.push_back({"", "the body must be a JSON object (or empty)"});
-      body = json::object();
-    }
-  }
-  std::int64_t seed = 0;
-  for (auto it = body.begin(); it != body.end(); ++it) {
-    if (it.key() == "seed") {
-      if (!it->is_number_unsigned()) problems.push_back({"/seed", "expected an integer >= 0"});
-      else seed = it->get<std::int64_t>();
-    } else if (it.key() == "threads") {
-      if (!it->is_number_unsigned() || it->get<std::int64_t>() < 1 || it->get<std::int64_t>() > 256)
-        problems.push_back({"/threads", "expected an integer from 1 to 256"});
-    } else {
-      problems.push_back({"/" + it.key(), "unknown field; allowed: seed, threads"});
-    }
-  }
+  const PlanningBody parsed = ParsePlanningBody(c.request.body, {}, problems);
+  const json& body = parsed.body;
+  const std::int64_t seed = parsed.seed;
   if (!problems.empty()) return ValidationProblem(problems);
   auto execution = store_.GetExecution(storage::ExecutionId(*id));
   if (!execution) return StoreProblem(execution.error());

@@ -288,6 +288,16 @@ bool MatTie(const BarInfo& a, const BarInfo& b) {
   return perimeter || (x.index + y.index) % 2 == 0;
 }
 
+// MatTie for every crossing.
+std::vector<bool> MatTies(const std::vector<BarInfo>& info, const std::vector<Crossing>& cr) {
+  std::vector<bool> t(cr.size(), false);
+  for (std::size_t k = 0; k < cr.size(); ++k) {
+    t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
+                  info[static_cast<std::size_t>(cr[k].bar_b.value())]);
+  }
+  return t;
+}
+
 bool IsMat(const BarInfo& b) { return b.role == Role::kMatX || b.role == Role::kMatY; }
 
 bool Perpendicular(const Crossing& c) { return std::abs(c.dir_a_Cage.dot(c.dir_b_Cage)) < 0.5; }
@@ -854,11 +864,7 @@ Cage GenerateRc4(const Rc4Params& p) {
   }
   const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
                                 const std::vector<Crossing>& cr) {
-    std::vector<bool> t(cr.size(), false);
-    for (std::size_t k = 0; k < cr.size(); ++k) {
-      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
-                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
-    }
+    std::vector<bool> t = MatTies(info, cr);
     // U-bars: 2 ties, the first and last crossing of the top leg with the top mat.
     PerLeg(cage, info, cr, Role::kUBar, [](const BarInfo& o) { return IsMat(o) && o.layer == 1; },
            [&](int leg, const std::vector<std::size_t>& ks) {
@@ -962,11 +968,7 @@ Cage GenerateRc5(const Rc5Params& p) {
   }
   const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
                                 const std::vector<Crossing>& cr) {
-    std::vector<bool> t(cr.size(), false);
-    for (std::size_t k = 0; k < cr.size(); ++k) {
-      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
-                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
-    }
+    std::vector<bool> t = MatTies(info, cr);
     // U-bars: one tie per leg, at the crossing nearest the web.
     PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int leg, const std::vector<std::size_t>& ks) {
       if (ks.empty()) return;
@@ -1074,11 +1076,7 @@ Cage GenerateRc6(const Rc6Params& p) {
   }
   const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
                                 const std::vector<Crossing>& cr) {
-    std::vector<bool> t(cr.size(), false);
-    for (std::size_t k = 0; k < cr.size(); ++k) {
-      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
-                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
-    }
+    std::vector<bool> t = MatTies(info, cr);
     // U-bars: 4 ties, the first and last crossing of each leg with the mat it lies in.
     PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int, const std::vector<std::size_t>& ks) {
       if (ks.empty()) return;
@@ -1116,14 +1114,7 @@ Cage GenerateMiniMat(const MiniMatParams& p) {
     B.AddStraight("A", dX, {c, ys[static_cast<std::size_t>(i)], zX}, {L - c, ys[static_cast<std::size_t>(i)], zX},
                   BarInfo{Role::kMatX, 0, i, p.x_bars, 1, {}});
   const TieSelector select = [](const Cage&, const std::vector<BarInfo>& info,
-                                const std::vector<Crossing>& cr) {
-    std::vector<bool> t(cr.size(), false);
-    for (std::size_t k = 0; k < cr.size(); ++k) {
-      t[k] = MatTie(info[static_cast<std::size_t>(cr[k].bar_a.value())],
-                    info[static_cast<std::size_t>(cr[k].bar_b.value())]);
-    }
-    return t;
-  };
+                                const std::vector<Crossing>& cr) { return MatTies(info, cr); };
   return Finalize(B, select, {L / 2, W / 2, zX});
 }
 
@@ -1134,6 +1125,11 @@ std::vector<std::string> GeneratedCageNames() {
   std::vector<std::string> names = ReferenceCageNames();
   names.push_back("mini");
   return names;
+}
+
+bool IsGeneratedCageName(std::string_view name) {
+  const std::vector<std::string> names = GeneratedCageNames();
+  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
 Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {

@@ -26,6 +26,8 @@ namespace rebarcell::model {
 std::vector<std::string> ReferenceCageNames();
 // Every name GenerateReferenceCage accepts: the six, then "mini".
 std::vector<std::string> GeneratedCageNames();
+// True for a name in GeneratedCageNames() (variants such as rc3's helix are not names).
+bool IsGeneratedCageName(std::string_view name);
 
 // Generates reference cage `name` ("rc1" ... "rc6") with its default parameters. `variant` is
 // "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops).

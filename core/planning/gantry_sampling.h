@@ -18,10 +18,11 @@ Eigen::Vector3d WristCenterFor(const kinematics::CellModel& cell, model::RobotIn
                                const geometry::RigidTransform& X_CellTcp);
 
 // One gantry sample for robot `robot` to reach X_CellTcp; empty when the sample falls outside
-// the gantry travel (the caller counts it as a sample). The shoulder height is drawn only
-// within what the gantry z travel allows (the distribution conditioned on it). `phi0` is the preferred direction (cell
-// frame, about z) from the wrist centre to the shoulder. Draws exactly four numbers from `rng`
-// plus those of the Beta draw. Not thread-safe for `rng`.
+// the gantry travel (the caller counts it as a sample). The shoulder height is drawn only from
+// what the gantry z travel allows (the seed's distribution conditioned on it). `phi0` is the
+// preferred direction (cell frame, about z) from the wrist centre to the shoulder. Draws two
+// numbers from `rng` (direction, height) plus those of the Beta draw (radius), whether or not
+// the sample is inside the travel. Not thread-safe for `rng`.
 std::optional<Eigen::Vector3d> SampleGantry(const kinematics::CellModel& cell,
                                             model::RobotIndex robot,
                                             const geometry::RigidTransform& X_CellTcp,

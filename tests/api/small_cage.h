@@ -6,51 +6,16 @@
 // by the planning job and checked by the verifier.
 
 #include <fstream>
-#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "core/formats/cage_json.h"
-#include "core/model/reference_cages.h"
+#include "tests/core/model/part_of_cage.h"
 
 namespace rebarcell::api::testing {
 
-// rc6 reduced to the bars with `marks`, in this installation order.
-inline model::Cage PartOfRc6(const std::vector<std::string>& marks) {
-  model::Cage rc6 = model::GenerateReferenceCage("rc6");
-  model::Cage part = rc6;
-  part.name = "rc6-part";
-  part.bars.clear();
-  std::set<std::int64_t> ids;
-  model::SupplementaryData sup;
-  for (const std::string& m : marks) {
-    for (const model::Rebar& b : rc6.bars) {
-      if (b.label() != m) continue;
-      part.bars.push_back(b);
-      ids.insert(b.id.value());
-      sup.installation_order.push_back(b.id);
-    }
-  }
-  std::set<std::int64_t> ties;
-  for (const model::GripPoint& g : rc6.supplementary->grips) {
-    if (ids.count(g.bar.value())) sup.grips.push_back(g);
-  }
-  for (const model::TiePoint& t : rc6.supplementary->ties) {
-    if (ids.count(t.bar_a.value()) && ids.count(t.bar_b.value())) {
-      sup.ties.push_back(t);
-      ties.insert(t.id.value());
-    }
-  }
-  for (model::TieInstruction in : rc6.supplementary->tie_instructions) {
-    if (!ids.count(in.bar.value())) continue;
-    std::erase_if(in.tie_order, [&](model::TieId t) { return !ties.count(t.value()); });
-    std::erase_if(in.releases, [&](const model::Release& r) { return !ties.count(r.before_tie.value()); });
-    sup.tie_instructions.push_back(in);
-  }
-  part.supplementary = sup;
-  return part;
-}
+using model::testing::PartOfRc6;
 
 // The marks of the small cage: B-66 then B-52 (both plan and verify in the default cell; see
 // tests/core/planning/cage_planner_test.cc).

@@ -31,7 +31,7 @@ class CellEndToEnd : public ::testing::Test {
     ASSERT_EQ(RunCommand({kBin + "rebarcell", "cage", "generate", "mini", "-o", dir_.File("mini.json")}, out, dir_.File("gen.log")), 0)
         << out;
     server_.emplace(dir_, db_, FreePort());
-    plan_ = PlanAndApprove(server_->port(), engineer_, dir_.File("mini.json"), db_);
+    plan_ = PlanAndApprove(server_->port(), engineer_, dir_.File("mini.json"));
     ASSERT_GT(plan_.plan_id, 0);
     // The approved program, as the engineer sees it: its timeline gives the fault times.
     auto p = Http(server_->port(), "GET", "/api/v1/plans/" + std::to_string(plan_.plan_id) + "/program?format=json", engineer_);

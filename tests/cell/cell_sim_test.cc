@@ -9,7 +9,6 @@
 #include "tests/cell/cell_test_util.h"
 #include "tools/rebarcell-cell/durable_file.h"
 #include "tools/rebarcell-cell/journal.h"
-#include "tools/rebarcell-cell/program_text.h"
 #include "tools/rebarcell-cell/random.h"
 #include "tools/rebarcell-cell/timeline.h"
 
@@ -178,23 +177,6 @@ TEST_F(CellSim, JointsFollowTheTrajectorySamples) {
     return;
   }
   FAIL() << "no move step with two distinct sample times";
-}
-
-TEST_F(CellSim, ProgramBytesAreRebuiltExactlyFromAReserializedCopy) {
-  // What the server's next-program route does to the program: parse and dump (sorted members).
-  const std::string reserialized = nlohmann::json::parse(*text_).dump();
-  ASSERT_NE(reserialized, *text_);
-  EXPECT_EQ(CanonicalProgramText(reserialized), *text_);
-  EXPECT_EQ(Sha256Hex(CanonicalProgramText(reserialized)), Sha256Hex(*text_));
-  // A changed value is not hidden: the bytes (and so the hash) differ.
-  auto j = nlohmann::json::parse(*text_);
-  j["bars"][0]["cycle_time_s"] = j["bars"][0]["cycle_time_s"].get<double>() + 1e-9;
-  EXPECT_NE(Sha256Hex(CanonicalProgramText(j.dump())), Sha256Hex(*text_));
-  EXPECT_FALSE(formats::ReadProgramJson(CanonicalProgramText(j.dump())).document);
-  j = nlohmann::json::parse(*text_);
-  j["extra"] = 1;
-  EXPECT_THROW(CanonicalProgramText(j.dump()), std::runtime_error);
-  EXPECT_THROW(CanonicalProgramText("{not json"), std::runtime_error);
 }
 
 TEST(CellJournal, RoundTripsAndIsWrittenDurably) {

@@ -24,9 +24,6 @@
 #include <thread>
 #include <vector>
 
-#include "core/formats/plan_json.h"
-#include "core/formats/program_json.h"
-#include "storage/sqlite_store.h"
 #include "tools/rebarcell-cell/http_client.h"
 
 namespace rebarcell::cell::testing {
@@ -181,46 +178,10 @@ struct ApprovedPlan {
   int bars = 0;
 };
 
-// The approved plan's JSON program. Until the server makes programs at approval (issue 11, srv9),
-// the test makes it exactly as the server will: formats::MakeProgram + WriteProgramJson over the
-// plan document the server stored (read from its database), stored with PutProgram. Nothing is
-// hand-made: the plan is the real planner's and verified, the program the real exporter's.
-inline bool EnsureProgram(std::uint16_t port, const std::string& engineer, const std::string& db, std::int64_t plan_id) {
-  const std::string route = "/api/v1/plans/" + std::to_string(plan_id) + "/program?format=json";
-  if (Http(port, "GET", route, engineer).status == 200) return true;
-  storage::SqliteOptions o;
-  o.path = db;
-  o.create = false;
-  auto store = storage::OpenSqliteStore(o);
-  if (!store.ok()) {
-    ADD_FAILURE() << "cannot open " << db;
-    return false;
-  }
-  auto plan = (*store)->GetPlan(storage::PlanId(plan_id));
-  if (!plan.ok()) {
-    ADD_FAILURE() << "no plan " << plan_id;
-    return false;
-  }
-  auto read = formats::ReadPlanJson(plan->document);
-  if (!read.document) {
-    ADD_FAILURE() << "the stored plan does not read";
-    return false;
-  }
-  auto program = formats::MakeProgram(*read.document);
-  if (!program.program) {
-    for (const auto& p : program.problems) ADD_FAILURE() << p.where << ": " << p.message;
-    return false;
-  }
-  auto put = (*store)->PutProgram(storage::PlanId(plan_id), storage::ProgramFormat::kJson, formats::WriteProgramJson(*program.program));
-  if (!put.ok()) ADD_FAILURE() << "PutProgram: " << put.error().message;
-  return put.ok() && Http(port, "GET", route, engineer).status == 200;
-}
-
 // Uploads `cage_file`, plans it with the server's real planner (seed 1), requires the report to
-// say verified, and approves it with its ETag; then makes sure its JSON program exists
-// (EnsureProgram). Fails the test (ADD_FAILURE, plan_id 0) on any step.
-inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engineer, const std::string& cage_file,
-                                   const std::string& db) {
+// say verified, and approves it with its ETag; the server must then serve the JSON program it
+// made at approval. Fails the test (ADD_FAILURE, plan_id 0) on any step.
+inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engineer, const std::string& cage_file) {
   ApprovedPlan out;
   auto up = Http(port, "POST", "/api/v1/cages?name=cell-test", engineer, ReadText(cage_file));
   if (up.status != 201) {
@@ -262,7 +223,12 @@ inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engine
     return out;
   }
   out.bars = out.report.value("bars_planned", 0);
-  if (EnsureProgram(port, engineer, db, p["id"].get<std::int64_t>())) out.plan_id = p["id"].get<std::int64_t>();
+  const auto program = Http(port, "GET", plan_url + "/program?format=json", engineer);
+  if (program.status != 200) {
+    ADD_FAILURE() << "no JSON program after approval: " << program.status << " " << program.body;
+    return out;
+  }
+  out.plan_id = p["id"].get<std::int64_t>();
   return out;
 }
 

@@ -12,10 +12,10 @@
 #include <thread>
 
 #include "core/formats/program_json.h"
+#include "storage/sha256.h"
 #include "tools/rebarcell-cell/durable_file.h"
 #include "tools/rebarcell-cell/http_client.h"
 #include "tools/rebarcell-cell/journal.h"
-#include "tools/rebarcell-cell/program_text.h"
 #include "tools/rebarcell-cell/random.h"
 
 namespace rebarcell::cell {
@@ -153,30 +153,30 @@ class Runner {
       throw Exit{kExitRefused};
     }
     const json body = json::parse(r.body, nullptr, false);
-    if (body.is_discarded() || !body.is_object() || !body.contains("program_id") || !body.contains("content")) {
+    if (body.is_discarded() || !body.is_object() || !body.contains("program_id")) {
       Log("next-program: the answer is not a program: %s", r.body.substr(0, 200).c_str());
       throw Exit{kExitRefused};
     }
     const std::int64_t program_id = body.value("program_id", std::int64_t{0});
     const std::int64_t plan_id = body.value("plan_id", std::int64_t{0});
     const std::string hash = body.value("content_hash", "");
-    // The exact bytes: from links.program when the server offers them (the stored bytes), else
-    // the content as a string, else rebuilt from the embedded JSON value (program_text.h).
-    std::string bytes;
+    // The exact bytes the server stored, from links.program: the content embedded in the answer
+    // is a parsed JSON value, whose member order and number text a JSON library may change.
     const json::json_pointer link("/links/program");
-    if (body.contains(link) && body[link].is_string()) {
-      auto raw = http_.Send("GET", body[link].get<std::string>(), "", std::chrono::seconds(60));
-      if (raw.status == 200) bytes = std::move(raw.body);
-      else Log("GET %s answered %d; checking the embedded copy instead", body[link].get<std::string>().c_str(), raw.status);
+    if (!body.contains(link) || !body[link].is_string()) {
+      Log("next-program: program %lld has no links.program to download its exact bytes from",
+          static_cast<long long>(program_id));
+      throw Exit{kExitRefused};
     }
-    try {
-      if (bytes.empty())
-        bytes = body["content"].is_string() ? body["content"].get<std::string>() : CanonicalProgramText(body["content"].dump());
-    } catch (const std::exception& e) {
-      Log("program %lld: %s", static_cast<long long>(program_id), e.what());
-      throw Exit{kExitBadProgram};
+    const std::string href = body[link].get<std::string>();
+    auto raw = http_.Send("GET", href, "", std::chrono::seconds(60));
+    if (Transient(raw)) return SleepBackoff("downloading " + href + " (" + (raw.status ? std::to_string(raw.status) : raw.error) + ")");
+    if (raw.status != 200) {
+      Log("GET %s answered %d: %s", href.c_str(), raw.status, ProblemText(raw).c_str());
+      throw Exit{kExitRefused};
     }
-    const std::string got = Sha256Hex(bytes);
+    const std::string bytes = std::move(raw.body);
+    const std::string got = storage::Sha256Hex(bytes);
     if (got != hash) {
       Log("program %lld: its bytes hash to %s, the server says %s: not executed", static_cast<long long>(program_id), got.c_str(),
           hash.c_str());
@@ -250,7 +250,7 @@ class Runner {
   // Runs (or resumes) the journal's execution to its end and sends every event.
   int ContinueExecution() {
     const auto bytes = ReadWholeFile(o_.state_dir / "program.json");
-    if (!bytes || Sha256Hex(*bytes) != j_.content_hash) {
+    if (!bytes || storage::Sha256Hex(*bytes) != j_.content_hash) {
       Log("the journal's program (%s) is missing or changed: cannot resume execution %lld",
           (o_.state_dir / "program.json").c_str(), static_cast<long long>(j_.execution_id));
       throw Exit{kExitLocal};

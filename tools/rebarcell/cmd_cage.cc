@@ -90,7 +90,7 @@ int Generate(const Args& args) {
       return Usage("unexpected argument '" + a + "'");
     }
   }
-  if (name.empty()) return Usage("generate needs a reference cage name (rc1 ... rc6)");
+  if (name.empty()) return Usage("generate needs a reference cage name (rc1 ... rc6, or mini)");
   model::Cage cage;
   try {
     cage = model::GenerateReferenceCage(name, variant);

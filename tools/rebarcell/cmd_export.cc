@@ -241,9 +241,7 @@ int RunExport(const Args& args) {
     // BVBS: the cage's bars, in the plan's order.
     model::Cage cage;
     std::string cage_hash;
-    bool is_reference = false;
-    for (const std::string& n : model::GeneratedCageNames()) is_reference = is_reference || n == cage_arg;
-    if (is_reference && !fs::exists(cage_arg)) {
+    if (model::IsGeneratedCageName(cage_arg) && !fs::exists(cage_arg)) {
       cage = model::GenerateReferenceCage(cage_arg);
       cage_hash = formats::FileContentHash(formats::WriteCageJson(cage));
     } else {

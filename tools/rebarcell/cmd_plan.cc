@@ -115,9 +115,7 @@ std::optional<model::RebarId> FindBar(const model::Cage& cage, const std::string
 // The cage a planning command names: a reference cage (generated) or a file. Prints the
 // problems and returns nullopt when it cannot be loaded.
 std::optional<model::Cage> LoadCageArg(const char* command, const std::string& arg) {
-  for (const std::string& n : model::GeneratedCageNames()) {
-    if (n == arg) return model::GenerateReferenceCage(arg);
-  }
+  if (model::IsGeneratedCageName(arg)) return model::GenerateReferenceCage(arg);
   LoadedCage loaded = LoadCageFile(arg);
   for (const auto& p : loaded.problems) {
     std::fprintf(stderr, "rebarcell %s: %s: %s%s%s\n", command, arg.c_str(),
@@ -311,13 +309,6 @@ std::string SourceHash(const std::string& arg, const model::Cage* generated) {
   return formats::FileContentHash(bytes);
 }
 
-bool IsReferenceName(const std::string& arg) {
-  for (const std::string& n : model::GeneratedCageNames()) {
-    if (n == arg) return true;
-  }
-  return false;
-}
-
 int RunPlan(const Args& args) {
   std::string cage_arg, report_path, plan_path;
   std::string cell_path = std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json";
@@ -371,7 +362,7 @@ int RunPlan(const Args& args) {
   std::optional<model::Cage> cage = LoadCageArg("plan", cage_arg);
   if (!cage) return 1;
   const std::string cage_name = cage->name;
-  const std::string cage_hash = SourceHash(cage_arg, IsReferenceName(cage_arg) ? &*cage : nullptr);
+  const std::string cage_hash = SourceHash(cage_arg, model::IsGeneratedCageName(cage_arg) ? &*cage : nullptr);
   const std::string cell_hash = SourceHash(cell_path, nullptr);
   planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
   if (!scene.cage.supplementary || scene.cage.supplementary->installation_order.empty()) {
@@ -466,7 +457,7 @@ int RunVerify(const Args& args) {
     return 1;
   }
   const formats::PlanDocument& doc = *read.document;
-  const std::string cage_hash = SourceHash(positional[0], IsReferenceName(positional[0]) ? &*cage : nullptr);
+  const std::string cage_hash = SourceHash(positional[0], model::IsGeneratedCageName(positional[0]) ? &*cage : nullptr);
   int problems = 0;
   if (!doc.cage_hash.empty() && doc.cage_hash != cage_hash) {
     std::printf("cage: the plan was made for cage '%s' with hash %s, this cage has %s\n", doc.cage_name.c_str(),

@@ -21,7 +21,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: rebarcell sequence CAGE [-o FILE] [--tie-pattern P] [--regenerate] [--no-reach]\n"
     "                          [--seed N] [--cell FILE]\n"
-    "  CAGE           a cage file (cage JSON or .ifc), or a reference cage name rc1..rc6,\n"
+    "  CAGE           a cage file (cage JSON or .ifc), or a reference cage name rc1..rc6 or mini,\n"
     "                 rc3-helix (generated, with its supplementary data stripped)\n"
     "  -o FILE        write the cage with the generated sequence as cage JSON\n"
     "  --tie-pattern  all | perimeter-alternate (default) | every-N\n"
@@ -146,7 +146,7 @@ int RunSequence(const Args& args) {
       cage->supplementary.reset();
     } catch (const std::invalid_argument&) {
       std::fprintf(stderr, "rebarcell sequence: '%s' is neither a readable file nor a reference cage "
-                   "(rc1..rc6, rc3-helix)\n", cage_arg.c_str());
+                   "(rc1..rc6, rc3-helix, mini)\n", cage_arg.c_str());
       return 1;
     }
   } else {

@@ -41,6 +41,10 @@ struct Box {
 TEST(ReferenceCagesTest, NamesAndErrors) {
   EXPECT_EQ(ReferenceCageNames(), (std::vector<std::string>{"rc1", "rc2", "rc3", "rc4", "rc5", "rc6"}));
   EXPECT_EQ(GeneratedCageNames(), (std::vector<std::string>{"rc1", "rc2", "rc3", "rc4", "rc5", "rc6", "mini"}));
+  EXPECT_TRUE(IsGeneratedCageName("rc4"));
+  EXPECT_TRUE(IsGeneratedCageName("mini"));
+  EXPECT_FALSE(IsGeneratedCageName("rc3-helix"));
+  EXPECT_FALSE(IsGeneratedCageName("rc7"));
   MiniMatParams bad_mini;
   bad_mini.x_bars = 1;
   EXPECT_THROW(GenerateMiniMat(bad_mini), std::invalid_argument);

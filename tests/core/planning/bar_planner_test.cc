@@ -59,6 +59,24 @@ TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
   EXPECT_EQ(plan.segments.back().waypoints.back().q, scene.cell->home());
 }
 
+// B-38 lies at the end of rc6 next to robot 1's home: robot 3 grips it less than two gantry
+// separations right of robot 1's home x. In the de-construction robot 1 must return to its grip
+// first (with robot 3 first, the middle robot had no room: "the goal configuration is not
+// valid").
+TEST(BarPlannerTest, Rc6BarB38NearRobot1sHomePlansAndVerifies) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  collision::QueryContext ctx(*scene.world);
+  const model::Rebar* bar = nullptr;
+  for (const model::Rebar& b : scene.cage.bars) {
+    if (b.label() == "B-38") bar = &b;
+  }
+  ASSERT_NE(bar, nullptr);
+  const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+  EXPECT_TRUE(v.ok) << DescribeVerdict(v);
+}
+
 TEST(BarPlannerTest, SameSeedGivesByteIdenticalPlanOnOtherThreads) {
   const PlanningScene& scene = ReferenceScene("rc6");
   const model::RebarId bar = PlannableBar(scene);

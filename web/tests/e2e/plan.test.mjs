@@ -176,7 +176,7 @@ const barColour = (page, id) => page.evaluate((bar) => {
   return { status: b.status, rgb: [c.getX(b.start), c.getY(b.start), c.getZ(b.start)].map((v) => Math.round(v * 255)) };
 }, id);
 
-test('live build on mini: a simulated cell posts events, bars change colour as picked/placed/tied, a fault pauses it, the stream catches up, replan the rest', async (t) => {
+test('live build on mini: a simulated cell posts events, bars change colour as picked/placed/tied, a fault pauses it, the stream catches up, replan the rest', async () => {
   // mini: the generated 7-bar mat that plans and verifies completely (helpers' STATUS.md).
   const text = cli('cage', 'generate', 'mini');
   const mini = JSON.parse(text);
@@ -188,13 +188,9 @@ test('live build on mini: a simulated cell posts events, bars change colour as p
   assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
   const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
   assert.equal(approved.status, 200, approved.text);
-  // The cell PC: pull the approved program, start an execution. The server makes the programs
-  // at approval; a server that does not yet (GET /program answers 501) cannot run this flow.
+  // The cell PC: pull the approved program (the server made it at approval), start an execution.
   const program = await api(server, 'GET', `/api/v1/plans/${plan.id}/program?format=json`);
-  if (program.status === 501) {
-    t.skip(`the server makes no program at approval yet (GET /plans/${plan.id}/program: 501)`);
-    return;
-  }
+  assert.equal(program.status, 200, `no program after approval: ${program.text}`);
   const next = await api(server, 'GET', `/api/v1/cells/${server.cellName}/next-program?wait=10&format=json`, { token: server.cell });
   assert.equal(next.status, 200, `no program for the cell after approval: ${next.status} ${next.text}`);
   assert.equal(next.json.plan_id, plan.id);
@@ -261,13 +257,6 @@ test('live build on mini: a simulated cell posts events, bars change colour as p
   assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
   // Replan the rest: a new plan for the bars not tied, the displaced one flagged for a person.
   assert.equal(await page.locator('#replan').isVisible(), true);
-  const openapi = (await api(server, 'GET', '/api/v1/openapi.json')).json;
-  if (!openapi.paths['/api/v1/executions/{execution}/replan']) {
-    assertConsole(page);
-    await page.context().close();
-    t.skip('the server has no POST /executions/{id}/replan yet: the colours, the fault and the catch-up were checked, not the replan');
-    return;
-  }
   await page.click('#replan');
   await page.waitForFunction(() => /Replanning the rest of execution/.test(document.getElementById('replan-result').textContent), null, { timeout: 15000 });
   await page.click('#tabs button[data-tab="plan"]');
@@ -330,27 +319,17 @@ test('approve: a stale ETag fails and says who approved it meanwhile; the curren
   await page.waitForFunction(() => ['rc1-D-2', 'rc1-D-3'].every((n) => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === n && tr.cells[2].textContent === 'approved')));
   const lit = await screenshotAndCheckCanvas(page, 'e2e-approve-current');
   assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
-  // The programs of the approved plan download (when the server makes them at approval).
+  // The programs the server made at approval download byte for byte.
   const expected = [/status of 412/];  // Chromium logs the 412 of the stale approval
   assert.equal(await page.locator('#dl-json').isEnabled(), true);
-  const prog = await api(server, 'GET', `/api/v1/plans/${planB.id}/program?format=json`);
-  if (prog.status === 200) {
-    for (const [fmt, ext] of [['json', 'json'], ['rapid', 'mod'], ['bvbs', 'abs']]) {
-      const want = fmt === 'json' ? prog : await api(server, 'GET', `/api/v1/plans/${planB.id}/program?format=${fmt}`);
-      assert.equal(want.status, 200, `${fmt}: ${want.text}`);
-      const [download] = await Promise.all([page.waitForEvent('download'), page.click(`#dl-${fmt}`)]);
-      assert.equal(download.suggestedFilename(), `plan-${planB.id}.${ext}`);
-      const chunks = [];
-      for await (const c of await download.createReadStream()) chunks.push(c);
-      assert.equal(Buffer.concat(chunks).toString('utf8'), want.text, `the downloaded ${fmt} program is not the server's`);
-    }
-  } else {
-    // Not made yet (501): the page says so instead of saving an error as a file.
-    assert.equal(prog.status, 501, prog.text);
-    await page.click('#dl-json');
-    await page.waitForFunction(() => /^json: /.test(document.getElementById('dl-status').textContent));
-    assert.match(await page.locator('#dl-status').textContent(), /^json: .+/);
-    expected.push(/status of 501/);
+  for (const [fmt, ext] of [['json', 'json'], ['rapid', 'mod'], ['bvbs', 'abs']]) {
+    const want = await api(server, 'GET', `/api/v1/plans/${planB.id}/program?format=${fmt}`);
+    assert.equal(want.status, 200, `${fmt}: ${want.text}`);
+    const [download] = await Promise.all([page.waitForEvent('download'), page.click(`#dl-${fmt}`)]);
+    assert.equal(download.suggestedFilename(), `plan-${planB.id}.${ext}`);
+    const chunks = [];
+    for await (const c of await download.createReadStream()) chunks.push(c);
+    assert.equal(Buffer.concat(chunks).toString('utf8'), want.text, `the downloaded ${fmt} program is not the server's`);
   }
   assertConsole(page, expected);
   await page.context().close();
