@@ -160,7 +160,10 @@ Response Service::StartExecution(Context& c) {
                          {"running_plan_id", e.plan.value()},
                          {"links", {{"running_execution", "/api/v1/executions/" + std::to_string(e.id.value())}}}};
         return ProblemResponse(409, "execution-running", "Conflict",
-                               "the cell already runs execution " + std::to_string(e.id.value()) +
+                               // "running execution N" is what cell PCs written before the field
+                               // existed look for (tools/rebarcell-cell): keep it in the detail.
+                               "cell " + std::to_string(cell->value()) + " is already running execution " +
+                                   std::to_string(e.id.value()) +
                                    (e.state == storage::ExecutionState::kPaused ? " (paused)" : "") +
                                    ": resume it (its events continue its cell_seq), or end it before starting another",
                                {{"/program_id", "the cell is busy with execution " + std::to_string(e.id.value())}},

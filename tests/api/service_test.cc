@@ -444,6 +444,9 @@ TEST_F(CellFlowTest, StartingAnExecutionWhileOneRunsNamesTheRunningOne) {
   EXPECT_EQ(body["running_program_id"], program_);
   EXPECT_EQ(body["running_plan_id"], plan_.id.value());
   EXPECT_EQ(body["links"]["running_execution"], "/api/v1/executions/" + std::to_string(execution));
+  // Cell PCs that predate the field read the id from the detail.
+  EXPECT_NE(body["detail"].get<std::string>().find("running execution " + std::to_string(execution)), std::string::npos)
+      << body["detail"];
   // Paused, it still holds the cell, and says so.
   ASSERT_EQ(Post(execution, R"([{"cell_seq":1,"kind":"estop"}])").status, 200);
   body = Json(Call("POST", "/api/v1/executions", cell1_, json{{"program_id", program_}}.dump()));
