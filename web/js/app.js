@@ -2,7 +2,7 @@
 // approval and the live build view. State flows one way: API/stream -> state -> render.
 import * as api from './api.js';
 import { EventStream } from './stream.js';
-import { CellView } from './scene.js';
+import { CellView, STATUS_COLORS } from './scene.js';
 import { Playback, buildTimeline } from './playback.js';
 
 const $ = (id) => document.getElementById(id);
@@ -15,9 +15,15 @@ const el = (tag, props = {}, ...children) => {
 
 const state = {
   role: null, cages: [], cursor: null, cage: null, geometry: null, twin: null,
-  job: null, jobClock: null, jobFailures: null, plan: null, planEtag: null, timeline: null,
+  job: null, plan: null, planEtag: null, timeline: null,
   selectedBar: null, stream: null, tab: 'bars', cageTwins: new Map(), planningCages: new Set(),
 };
+
+// Planning jobs this page follows, by job id: {job (the server's job), cageId, clock (for the time
+// left), bars (Map bar id -> {bar, mark, status, message, reused, seq}: the bars the planner
+// finished, from the progress events' `bars_finished`), loaded (its plan was opened)}. The open
+// cage's job is shown in the Plan tab; any cage's job shows in the cage list.
+const tracks = new Map();
 
 const view = new CellView($('view3d'));
 let lastFrameBar = null;
@@ -34,7 +40,7 @@ const playback = new Playback(view, {
   },
 });
 view.onBarClick = (id) => selectBar(id, 'view');
-window.rebarcell = { state, view, playback };  // for the end-to-end tests and for debugging
+window.rebarcell = { state, view, playback, tracks };  // for the end-to-end tests and for debugging
 
 // ---------- sign-in and roles ----------
 
@@ -109,7 +115,9 @@ function clearSession() {
   state.geometry = null;
   state.twin = null;
   state.job = null;
+  tracks.clear();
   state.plan = null;
+  state.plans = null;
   state.timeline = null;
   $('cage-title').textContent = '';
   $('upload-result').replaceChildren();
@@ -172,9 +180,14 @@ $('more-cages').onclick = () => loadCages(true);
 function renderCages() {
   const tbody = $('cage-list').tBodies[0];
   tbody.replaceChildren(...state.cages.map((c) => {
+    const status = el('td', { textContent: cageStatus(c) });
+    const t = [...tracks.values()].find((x) => x.cageId === c.id && isActive(x));
+    if (t && status.textContent === 'planning' && t.job.progress?.total) {
+      const { failed } = finishedCounts(t);
+      status.append(el('span', { className: 'muted', textContent: ` ${t.job.progress.done ?? 0}/${t.job.progress.total}${failed ? `, ${failed} failed` : ''}` }));
+    }
     const tr = el('tr', {}, el('td', { textContent: c.name }),
-      el('td', { textContent: String(c.latest_version?.bar_count ?? '') }),
-      el('td', { textContent: cageStatus(c) }));
+      el('td', { textContent: String(c.latest_version?.bar_count ?? '') }), status);
     tr.dataset.cage = c.id;
     if (state.cage?.id === c.id) tr.classList.add('selected');
     tr.onclick = () => openCage(c.id);
@@ -190,7 +203,8 @@ async function openCage(id) {
   state.geometry = geometry;
   state.plan = null;
   state.timeline = null;
-  state.job = null;
+  state.plans = null;
+  state.job = openTrack();
   renderJob();
   playback.unload();
   $('cage-title').textContent = `${cage.name} — ${geometry.bars.length} bars`;
@@ -199,7 +213,8 @@ async function openCage(id) {
   view.fitToView();
   renderCages();
   renderBars();
-  await loadTwin();
+  $('plan-list-error').replaceChildren();
+  await Promise.all([loadTwin(), loadPlanList()]);
   await loadLatestPlan();
 }
 
@@ -265,16 +280,25 @@ function showError(node, e, heading) {
 function renderBars() {
   const tbody = $('bar-table').tBodies[0];
   const twinBars = new Map((state.twin?.bars || []).map((b) => [b.bar, b]));
+  // While the open cage is being planned, each bar shows how the planner finished it.
+  const job = isActive(state.job) && state.job.reportsBars ? state.job : null;
   tbody.replaceChildren(...state.geometry.bars.map((b) => {
     const t = twinBars.get(b.id);
-    const status = t ? (t.state === 'tying' ? `tying ${t.ties_done}/${t.ties_total}` : t.state) : 'not planned';
+    let status = t ? (t.state === 'tying' ? `tying ${t.ties_done}/${t.ties_total}` : t.state) : 'not planned';
+    let cls = `status-${t?.state ?? 'none'}`, title = t?.failure_reason ?? '';
+    if (job) {
+      const f = job.bars.get(b.id);
+      status = !f ? 'planning…' : f.status === 'success' ? (f.reused ? 'planned (reused)' : 'planned') : `failed: ${f.status.replaceAll('_', ' ')}`;
+      cls = !f ? 'status-none' : f.status === 'success' ? 'status-planned' : 'status-failed';
+      title = f?.message ?? '';
+    }
     const tr = el('tr', {},
       el('td', { textContent: String(b.id) }), el('td', { textContent: b.mark }),
       el('td', { textContent: b.group }), el('td', { textContent: b.shape }),
       el('td', { textContent: (b.diameter_m * 1000).toFixed(0) }),
       el('td', { textContent: b.length_m?.toFixed(3) ?? '' }),
       el('td', { textContent: String(b.ties ?? '') }),
-      el('td', { textContent: status, className: `status-${t?.state ?? 'none'}` }));
+      el('td', { textContent: status, className: cls, title }));
     tr.dataset.bar = b.id;
     tr.onclick = () => selectBar(b.id, 'table');
     return tr;
@@ -331,7 +355,7 @@ function applyTwin() {
     state.cageTwins.set(state.cage.id, { summary: { bars: bars.length, by_state: by }, execution: state.twin.execution });
     renderCages();
   }
-  if (state.tab !== 'plan') for (const b of bars) view.setBarStatus(b.bar, b.state);
+  paintCage();
   const tied = bars.filter((b) => b.state === 'tied').length;
   const tiesDone = bars.reduce((n, b) => n + (b.ties_done || 0), 0);
   const tiesTotal = bars.reduce((n, b) => n + (b.ties_total || 0), 0);
@@ -359,80 +383,244 @@ $('plan-start').onclick = async () => {
   try {
     const { body } = await api.send('POST', `/api/v1/cages/${state.cage.id}/plans`, { seed, threads },
       { 'Idempotency-Key': `${state.cage.id}-${seed}-${threads}-${Date.now()}` });
-    trackJob(body);
+    trackJob(body, state.cage.id);
   } catch (e) { $('job-box').hidden = false; showError($('job-text'), e, 'The plan was not started'); }
 };
 
 $('plan-cancel').onclick = async () => {
   if (!state.job) return;
-  try { await api.send('DELETE', `/api/v1/jobs/${state.job.id}`); } catch (e) { showError($('job-text'), e); }
+  try { await api.send('DELETE', `/api/v1/jobs/${state.job.job.id}`); } catch (e) { showError($('job-text'), e); }
   await refreshJob();
 };
 
-// Starts following a planning job: progress from the stream (job events), the plan when done.
-function trackJob(job) {
-  state.job = job;
-  state.jobClock = { since: performance.now(), done: job.progress?.done ?? 0 };
-  state.jobFailures = new Map();
+// The job of the open cage that this page follows (the newest), or null.
+function openTrack() {
+  if (!state.cage) return null;
+  let best = null;
+  for (const t of tracks.values()) if (t.cageId === state.cage.id && (!best || Number(t.job.id) > Number(best.job.id))) best = t;
+  return best;
+}
+const isActive = (t) => !!t && ['queued', 'running'].includes(t.job.state);
+
+// Starts following a planning job: progress and finished bars from the stream (job events), the
+// plan when it is done. `cageId`: the cage it plans (the job's own cage_id when it has one).
+function trackJob(job, cageId) {
+  const id = String(job.id);
+  const t = tracks.get(id) ?? { bars: new Map(), loaded: false, clock: { since: performance.now(), done: job.progress?.done ?? 0 } };
+  t.job = { ...t.job, ...job };
+  t.cageId = job.cage_id ?? cageId ?? t.cageId;
+  tracks.set(id, t);
+  state.job = openTrack();
+  if (t === state.job && isActive(t)) {
+    // The plan shown before belongs to an earlier run: the view shows this one as it plans.
+    if (state.plan) { state.plan = null; state.planEtag = null; renderPlan(); }
+    renderPlanList();
+  }
   renderJob();
+  paintCage();
+  return t;
 }
 
-async function refreshJob() {
-  if (!state.job) return;
-  const { body } = await api.get(`/api/v1/jobs/${state.job.id}`);
-  const finishedNow = body.state === 'succeeded' && state.job.state !== 'loaded';
-  state.job = body;
-  renderJob();
-  if (finishedNow && body.plan_id) {
-    state.job.state = 'loaded';  // the plan is loaded once
-    await loadPlan(body.plan_id);
-    renderJob();
+async function refreshJob(t = state.job) {
+  if (!t) return;
+  const { body } = await api.get(`/api/v1/jobs/${t.job.id}`);
+  t.job = { ...t.job, ...body };
+  const open = t === openTrack();
+  if (open) renderJob();
+  if (body.state === 'succeeded' && body.plan_id && !t.loaded) {
+    t.loaded = true;  // the plan is opened once
+    if (open) await loadPlan(body.plan_id);
+    await loadPlanList();
+    if (open) renderJob();
   }
+  if (open && !isActive(t)) paintCage();
+  renderCages();
+}
+
+// The geometry's bar for a bar id (number or string) or mark, as the server names it.
+function geometryBar(key) {
+  const bars = state.geometry?.bars || [];
+  return bars.find((b) => String(b.id) === String(key)) ?? bars.find((b) => b.mark === key) ?? null;
+}
+
+// One bar the planner finished (a `bars_finished` entry of a job.progress event).
+function recordFinished(t, f, seq) {
+  const gb = t.cageId === state.cage?.id ? geometryBar(f.bar) : null;
+  const id = gb ? gb.id : f.bar;
+  t.reported = (t.reported ?? 0) + 1;
+  if (t.bars.has(id)) return;  // each bar is reported once; a replayed event changes nothing
+  t.bars.set(id, { bar: id, mark: gb?.mark ?? f.mark ?? String(f.bar), status: f.status, message: f.message ?? '', reused: !!f.reused, seq });
+}
+
+// Planned and failed counts of the bars finished so far.
+function finishedCounts(t) {
+  let planned = 0, failed = 0;
+  for (const b of t.bars.values()) if (b.status === 'success') planned++; else failed++;
+  return { planned, failed };
 }
 
 // Estimated time left from the rate bars finished at since this page saw the job start.
-function etaSeconds(done, total) {
-  const c = state.jobClock;
+function etaSeconds(t, done, total) {
+  const c = t.clock;
   if (!c || done <= c.done || total <= done) return null;
   const elapsed = (performance.now() - c.since) / 1000;
   return (elapsed / (done - c.done)) * (total - done);
 }
 
+const fmtLeft = (s) => (s < 90 ? `${Math.round(s)} s` : `${Math.round(s / 60)} min`);
+
 function renderJob() {
-  const j = state.job;
-  $('job-box').hidden = !j;
-  if (!j) return;
+  const t = state.job;
+  $('job-box').hidden = !t;
+  if (!t) return;
+  const j = t.job;
   const p = j.progress || {};
   const total = p.total ?? 0, done = p.done ?? 0;
-  const finished = ['succeeded', 'loaded'].includes(j.state);
+  const finished = j.state === 'succeeded';
   $('job-progress').value = finished ? 1 : (total ? done / total : 0);
   const params = j.params || {};
-  const state_ = j.state === 'loaded' ? 'succeeded' : j.state;
-  let text = `Planning job ${j.id} (seed ${params.seed ?? '?'}, ${params.threads ?? '?'} threads): ${state_}`;
-  // done counts bars the planner finished with, planned or failed; the plan says which.
+  let text = `Planning job ${j.id} (seed ${params.seed ?? '?'}, ${params.threads ?? '?'} threads): ${j.state}`;
+  // done counts bars the planner finished with, planned or failed.
   if (total) text += ` — ${finished ? total : done} of ${total} bars done (${Math.round((100 * (finished ? total : done)) / total)} %)`;
   const rep = state.plan && state.plan.job_id === j.id ? state.plan.report : null;
+  const live = finishedCounts(t);
   if (rep) text += `: ${rep.bars_planned} planned, ${rep.bars_failed} failed${rep.bars_failed ? ' (below, with the reasons)' : ''}`;
-  const eta = j.state === 'running' ? etaSeconds(done, total) : null;
-  if (eta !== null) text += `, about ${eta < 90 ? `${Math.round(eta)} s` : `${Math.round(eta / 60)} min`} left`;
+  else if (t.bars.size) text += `: ${live.planned} planned, ${live.failed} failed`;
+  const eta = j.state === 'running' ? etaSeconds(t, done, total) : null;
+  if (eta !== null) text += `, about ${fmtLeft(eta)} left`;
   if (j.state === 'running' && p.note) text += ` · last: ${p.note}`;
   if (j.cancel_requested && j.state === 'running') text += ' · cancelling…';
   if (j.error) text += ` — ${j.error}`;
   $('job-text').textContent = text;
   $('job-text').className = j.state === 'failed' ? 'status-failed' : '';
-  $('plan-cancel').hidden = !(j.state === 'queued' || j.state === 'running') || state.role !== 'engineer';
-  $('plan-start').disabled = j.state === 'queued' || j.state === 'running';
-  // Failures as the planner reports them (job.progress events carrying `failed`), then the plan's.
-  const failures = [...(state.jobFailures?.values() ?? [])];
-  $('job-failures').replaceChildren(...failures.map((f) =>
-    el('li', { textContent: `${f.mark || `bar ${f.bar}`} failed: ${f.reason}` })));
+  const active = isActive(t);
+  $('plan-cancel').hidden = !active || state.role !== 'engineer';
+  $('plan-start').disabled = active;
+  // The bars that failed, as the planner finishes them, each with its reason.
+  const failures = [...t.bars.values()].filter((b) => b.status !== 'success');
+  $('job-failures-title').hidden = !failures.length;
+  $('job-failures-title').textContent = active
+    ? `Failed so far (${failures.length}):`
+    : `Failed (${failures.length}):`;
+  $('job-failures').replaceChildren(...failures.map((f) => {
+    const li = el('li', {}, el('b', { textContent: f.mark }), ` — ${f.status.replaceAll('_', ' ')}: ${f.message || 'no reason given'}`);
+    li.dataset.bar = f.bar;
+    li.dataset.seq = f.seq;
+    li.title = 'show this bar';
+    li.onclick = () => selectBar(f.bar, 'list');
+    return li;
+  }));
 }
 
-// The latest plan of the open cage: the twin's bars name the plan they belong to.
+// Colours the cage in the 3D view: playback colours it while a plan plays in the Plan tab; else a
+// job planning the open cage colours the bars as they finish (grey: not yet, group colour:
+// planned, red: failed); else each bar has its build state from the twin.
+function paintCage() {
+  renderLegend();
+  if (!state.geometry) return;
+  if (state.tab === 'plan' && state.timeline && playback.timeline === state.timeline) return;
+  const t = state.job;
+  if (isActive(t) && t.reportsBars) {
+    for (const b of state.geometry.bars) {
+      const f = t.bars.get(b.id);
+      view.setBarStatus(b.id, !f ? 'pending' : f.status === 'success' ? null : 'failed');
+    }
+    return;
+  }
+  const twin = new Map((state.twin?.bars || []).map((b) => [b.bar, b.state]));
+  for (const b of state.geometry.bars) view.setBarStatus(b.id, twin.get(b.id) ?? null);
+}
+
+// The plan the open cage shows first: the one its twin's bars belong to (the approved one once a
+// plan is approved), else its newest plan.
 async function loadLatestPlan() {
   $('plan-box').hidden = true;
   const ids = (state.twin?.bars || []).map((b) => b.plan_id).filter((x) => x);
+  if (!ids.length) ids.push(...(state.plans?.items || []).map(planItemId));
   if (ids.length) await loadPlan(Math.max(...ids));
+}
+
+// The colour key under the 3D view, for what it shows now: playback of a plan, a cage being
+// planned, or the cage as built (its groups and the build states its bars are in).
+function renderLegend() {
+  const chip = (colour, label) => el('span', { className: 'key' }, el('i', { style: `background:${colour}` }), label);
+  const groups = () => [...(view.groupColor || new Map())].map(([g, c]) => chip(`#${c.getHexString()}`, `group ${g}`));
+  let items = [];
+  if (state.geometry && state.tab === 'plan' && state.timeline && playback.timeline === state.timeline) {
+    items = [chip('#94a3b8', 'next bar in the fixture'), chip(STATUS_COLORS.picked, 'bar carried'), chip('#ff4fd8', 'tie made'),
+      ...(state.timeline.bars.some((b) => !b.planned) ? [chip(STATUS_COLORS.failed, 'failed: never installed')] : [])];
+  } else if (state.geometry && isActive(state.job) && state.job.reportsBars) {
+    items = [chip(STATUS_COLORS.pending, 'not finished yet'), ...groups().map((g) => { g.lastChild.textContent += ': planned'; return g; }),
+      chip(STATUS_COLORS.failed, 'failed')];
+  } else if (state.geometry) {
+    const present = new Set((state.twin?.bars || []).map((b) => b.state));
+    items = [...groups(), ...['requested', 'picked', 'placed', 'tying', 'tied', 'failed'].filter((k) => present.has(k))
+      .map((k) => chip(STATUS_COLORS[k], k))];
+  }
+  $('legend').replaceChildren(...items);
+  $('legend').hidden = !items.length;
+}
+
+// ---------- the plans of a cage (GET /cages/{id}/plans) ----------
+
+const planItemId = (it) => Number(it.id ?? it.plan_id);
+const planItemApproved = (it) => !!(it.approved === true || it.approval || it.approved_at);
+
+// Whether the server lists a cage's plans (GET /cages/{id}/plans in its OpenAPI document; read
+// once at start). Without it the list stays hidden and the plan shown comes from the twin.
+let hasPlanList = false;
+
+// Reads the open cage's plans (cursor pages; `append`: the next page).
+async function loadPlanList(append = false) {
+  const cage = state.cage;
+  if (!cage || !hasPlanList) { renderPlanList(); return; }
+  const q = append && state.plans?.cursor ? `?cursor=${encodeURIComponent(state.plans.cursor)}` : '';
+  try {
+    const { body } = await api.get(`/api/v1/cages/${cage.id}/plans${q}`);
+    if (state.cage?.id !== cage.id) return;
+    const items = append ? (state.plans?.items || []).concat(body.items) : body.items;
+    state.plans = { items, cursor: body.next_cursor || null };
+  } catch (e) {
+    if (state.cage?.id !== cage.id) return;
+    state.plans = null;
+    showError($('plan-list-error'), e, 'The plans could not be listed');
+  }
+  renderPlanList();
+}
+$('more-plans').onclick = () => loadPlanList(true);
+
+function renderPlanList() {
+  const list = state.plans;
+  $('plans').hidden = !state.cage || (!list && !$('plan-list-error').textContent);
+  $('plans-title').textContent = state.cage ? `Plans of ${state.cage.name}` : 'Plans';
+  const items = [...(list?.items || [])].sort((a, b) => planItemId(b) - planItemId(a));  // newest first
+  $('plan-list').hidden = !items.length;
+  $('no-plans').hidden = !!items.length || !list;
+  $('plan-list').tBodies[0].replaceChildren(...items.map((it) => {
+    const id = planItemId(it);
+    const approved = planItemApproved(it);
+    const total = (it.bars_planned ?? 0) + (it.bars_failed ?? 0);
+    const created = String(it.created_at ?? it.created ?? '');
+    const badge = approved
+      ? el('span', { className: 'badge immutable', textContent: 'approved · immutable', title: 'an approved plan cannot change' })
+      : it.verified ? el('span', { className: 'badge verified', textContent: 'verified' })
+        : el('span', { className: 'badge unverified', textContent: 'not verified', title: 'only a verified plan can be approved' });
+    const tr = el('tr', {},
+      el('td', { textContent: String(id) }),
+      el('td', { textContent: created.replace('T', ' ').slice(0, 16), title: `${created}${it.job_id !== undefined ? ` · job ${it.job_id}` : ''}${it.content_hash ? ` · ${it.content_hash}` : ''}` }),
+      el('td', { textContent: `${it.bars_planned ?? '?'}/${total || '?'}`, title: `${it.bars_planned ?? '?'} planned, ${it.bars_failed ?? '?'} failed` },
+        it.bars_failed ? el('span', { className: 'status-failed', textContent: ` · ${it.bars_failed} failed` }) : ''),
+      el('td', {}, badge));
+    tr.dataset.plan = id;
+    if (approved) tr.classList.add('approved');
+    if (state.plan && Number(state.plan.id) === id) tr.classList.add('selected');
+    tr.onclick = async () => {
+      showTab('plan');
+      await loadPlan(id);
+    };
+    return tr;
+  }));
+  $('more-plans').hidden = !list?.cursor;
 }
 
 async function loadPlan(id) {
@@ -445,10 +633,14 @@ async function loadPlan(id) {
   await loadTwin();
 }
 
+// An RFC 3339 UTC time as a person reads it: 2026-12-13 18:03:57 UTC.
+const fmtStamp = (iso) => (iso ? String(iso).replace('T', ' ').replace(/(\.\d+)?Z$/, ' UTC') : '');
+
 const fmtTime = (s) => (s === undefined || s === null ? '–' : s < 120 ? `${s.toFixed(1)} s` : `${(s / 60).toFixed(1)} min`);
 
 function renderPlan() {
   const p = state.plan;
+  renderPlanList();
   $('plan-box').hidden = !p;
   if (!p) { state.timeline = null; playback.unload(); return; }
   const r = p.report || {};
@@ -459,7 +651,7 @@ function renderPlan() {
     : r.verified ? el('span', { className: 'badge verified', textContent: 'verified' })
       : el('span', { className: 'badge unverified', textContent: 'not verified' });
   $('plan-title').replaceChildren(`Plan ${p.id} of ${r.cage ?? state.cage?.name ?? ''} · seed ${r.seed ?? doc.seed ?? '?'}` +
-    ` · ${r.threads ?? '?'} threads · ${p.created_at}`, badge);
+    ` · ${r.threads ?? '?'} threads · ${fmtStamp(p.created_at)}`, badge);
   const cell = (label, value, title) => el('div', { title: title || '' }, label, el('b', { textContent: value }));
   const total = r.bars_total ?? 0, planned = r.bars_planned ?? 0;
   $('plan-summary').replaceChildren(
@@ -522,8 +714,9 @@ function renderPlan() {
 
 // In the Plan tab the 3D view plays the plan back.
 function startPlayback() {
-  if (!state.timeline) return;
+  if (!state.timeline) { paintCage(); return; }
   playback.load(state.timeline);
+  renderLegend();
   view.fitToView('work');
   $('play').textContent = 'Play';
 }
@@ -594,7 +787,7 @@ $('replan').onclick = async () => {
     const { body } = await api.send('POST', `/api/v1/executions/${ex.id}/replan`,
       { seed: Number($('plan-seed').value), threads: Number($('plan-threads').value) });
     $('replan-result').replaceChildren(el('div', { textContent: `Replanning the rest of execution ${ex.id}: job ${body.id} ${body.state}. The new plan opens in the Plan tab when it is done; review and approve it there.` }));
-    trackJob(body);
+    trackJob(body, state.cage?.id);
   } catch (e) {
     showError($('replan-result'), e, 'Replanning was refused');
   } finally {
@@ -613,7 +806,7 @@ $('fit-view').onclick = () => view.fitToView(state.tab === 'plan' && state.timel
 function showLiveColours() {
   playback.pause();
   playback.unload();
-  for (const b of state.twin?.bars || []) view.setBarStatus(b.bar, b.state);
+  paintCage();
 }
 
 // ---------- tabs ----------
@@ -634,17 +827,33 @@ for (const b of document.querySelectorAll('#tabs button')) b.onclick = () => sho
 function describeEvent(ev) {
   const d = ev.data || {};
   const type = d.type || ev.topic;
+  const openCage = state.cage && (d.cage_id === state.cage.id || d.cage_version_id === state.cage.latest_version?.id);
+  const cageName = (id) => state.cages.find((c) => c.id === id)?.name ?? `cage ${id}`;
   switch (type) {
-    case 'job.progress': return `job ${d.job_id}: ${d.done} of ${d.total} bars${d.note ? ` (last: ${d.note})` : ''}`;
+    case 'job.progress': {
+      const fin = (d.bars_finished || []).map((f) => {
+        const name = (openCage ? geometryBar(f.bar)?.mark : null) ?? `bar ${f.bar}`;
+        return f.status === 'success' ? `${name} planned${f.reused ? ' (reused)' : ''}` : `${name} FAILED (${f.status}): ${f.message}`;
+      });
+      return `job ${d.job_id}: ${d.done} of ${d.total} bars${fin.length ? ` — ${fin.join('; ')}` : d.note ? ` (last: ${d.note})` : ''}`;
+    }
     case 'bar.updated': {
-      const what = (d.event === 'tie_done' || d.event === 'tie_made') ? `tie ${d.tie_id} done (${d.ties_done}/${d.ties_total})` : (d.event || d.state);
-      return `bar ${barMark(d.bar_id)}: ${what}${d.reason ? ` — ${d.reason}` : ''}`;
+      const ev_ = String(d.event || d.state || '');
+      let what = (ev_ === 'tie_done' || ev_ === 'tie_made') ? `tie ${d.tie_id} made (${d.ties_done}/${d.ties_total})`
+        : ev_ === 'bar_done' ? 'done' : ev_.replace(/^bar_/, '');
+      if (d.reason) what = d.reason.startsWith(`${ev_}: `) ? d.reason : `${what} — ${d.reason}`;
+      return `bar ${openCage ? barMark(d.bar_id) : `#${d.bar_id}`}: ${what}`;
     }
     default: {
-      const parts = [type];
-      for (const k of ['job_id', 'cage_id', 'plan_id', 'execution_id', 'state', 'kind']) if (d[k] !== undefined) parts.push(`${k.replace('_id', '')} ${d[k]}`);
-      if (d.error || d.reason || d.message) parts.push(`— ${d.error || d.reason || d.message}`);
-      return parts.join(' ');
+      const bits = [];
+      if (d.plan_id !== undefined) bits.push(`plan ${d.plan_id}`);
+      if (d.cage_id !== undefined) bits.push(`${d.plan_id !== undefined ? 'of ' : ''}${cageName(d.cage_id)}`);
+      if (d.job_id !== undefined) bits.push(`job ${d.job_id}`);
+      if (d.execution_id !== undefined) bits.push(`execution ${d.execution_id}`);
+      if (d.kind) bits.push(d.kind);
+      if (d.state && !type.endsWith(d.state)) bits.push(d.state);
+      const why = d.error || d.reason || d.message;
+      return `${type}${bits.length ? `: ${bits.join(', ')}` : ''}${why ? ` — ${why}` : ''}`;
     }
   }
 }
@@ -655,9 +864,21 @@ function isFault(ev) {
     !/succeeded/.test(d.state || '');
 }
 
+// The last progress logged per job: a progress event that changes nothing is not logged again.
+const loggedProgress = new Map();
+
 function logEvent(ev) {
-  const li = el('li', { value: ev.seq, className: isFault(ev) ? 'fault' : '', textContent: `${ev.time?.slice(11, 19) ?? ''} ${describeEvent(ev)}` });
+  const d = ev.data || {};
+  if (d.type === 'job.progress') {
+    const key = `${d.done}/${d.total}/${(d.bars_finished || []).length}`;
+    if (loggedProgress.get(d.job_id) === key && !(d.bars_finished || []).length) return;
+    loggedProgress.set(d.job_id, key);
+  }
+  const failedBar = (d.bars_finished || []).some((f) => f.status !== 'success');
+  const li = el('li', { value: ev.seq, className: isFault(ev) ? 'fault' : failedBar ? 'failed' : '', textContent: `${ev.time?.slice(11, 19) ?? ''} ${describeEvent(ev)}` });
   li.dataset.seq = ev.seq;
+  li.dataset.type = d.type || ev.topic;
+  if (d.plan_id !== undefined) li.dataset.plan = d.plan_id;
   const log = $('event-log');
   log.prepend(li);
   while (log.children.length > 500) log.lastChild.remove();
@@ -673,26 +894,31 @@ function onEvent(ev) {
   }
   if (ev.topic === 'plan' && d.cage_id !== undefined) refreshCageStatuses([d.cage_id]);
   if (ev.topic === 'plan' && d.type === 'plan.approved') refreshCageStatuses();
-  if (ev.topic === 'job') {
-    const mine = state.job && String(d.job_id) === String(state.job.id);
-    // A planning job for the open cage started elsewhere (another engineer, the BIM toolchain).
-    if (!mine && state.cage && d.cage_id === state.cage.id && d.type === 'job.queued' &&
-        !(state.job && ['queued', 'running'].includes(state.job.state))) {
-      trackJob({ id: d.job_id, state: d.state, progress: {}, params: {} });
-      refreshJob();
-      return;
+  if (ev.topic === 'job' && d.job_id !== undefined) {
+    let t = tracks.get(String(d.job_id));
+    // A planning job started elsewhere (another engineer, another tab, the BIM toolchain): this
+    // page follows it from its first event on, whichever cage it plans.
+    if (!t && d.type === 'job.queued' && d.cage_id !== undefined) {
+      t = trackJob({ id: d.job_id, state: d.state, progress: {}, params: {} }, d.cage_id);
+      refreshJob(t);
     }
-    if (!mine) return;
+    if (!t) return;
     if (d.type === 'job.progress') {
-      state.job.progress = { done: d.done, total: d.total, note: d.note };
-      for (const f of d.failed || []) state.jobFailures.set(f.bar, f);
-      if (d.last && d.last.status && d.last.status !== 'success') state.jobFailures.set(d.last.bar, d.last);
+      t.job.progress = { done: d.done, total: d.total, note: d.note };
+      if (Array.isArray(d.bars_finished)) t.reportsBars = true;  // the server names the finished bars
+      if (t.job.state === 'queued') t.job.state = 'running';
+      for (const f of d.bars_finished || []) recordFinished(t, f, ev.seq);
     } else if (d.state) {
-      state.job.state = d.state;
-      if (d.error) state.job.error = d.error;
+      t.job.state = d.state;
+      if (d.error) t.job.error = d.error;
     }
-    renderJob();
-    if (d.state && ['succeeded', 'failed', 'cancelled'].includes(d.state)) refreshJob();
+    if (t === state.job) {
+      renderJob();
+      paintCage();
+      if (state.geometry) renderBars();
+    }
+    renderCages();
+    if (d.state && ['succeeded', 'failed', 'cancelled'].includes(d.state)) refreshJob(t);
   }
   if (ev.topic === 'twin' && state.cage && d.cage_version_id === state.cage.latest_version?.id) {
     const b = (state.twin?.bars || []).find((x) => x.bar === d.bar_id);
@@ -704,6 +930,8 @@ function onEvent(ev) {
   }
   if (ev.topic === 'execution' && state.cage) loadTwin();
   if (ev.topic === 'plan' && state.plan && String(d.plan_id) === String(state.plan.id)) loadPlan(state.plan.id);
+  if (ev.topic === 'plan' && state.cage && (d.cage_id === state.cage.id ||
+      (state.plans?.items || []).some((it) => planItemId(it) === Number(d.plan_id)))) loadPlanList();
   if (ev.topic === 'cage') loadCages();
 }
 
@@ -738,6 +966,10 @@ async function start() {
     const { body } = await api.get('/api/v1/cells/default');
     view.setCell(body);
   } catch { /* the cell arrives with the first cage's geometry */ }
+  try {
+    const { body } = await api.get('/api/v1/openapi.json');
+    hasPlanList = !!body.paths?.['/api/v1/cages/{cage}/plans']?.get;
+  } catch { hasPlanList = false; }
   await loadCages();
   if (state.cages.length) await openCage(state.cages[0].id);
   document.body.dataset.ready = 'signed-in';  // the first view is complete (tests wait for it)

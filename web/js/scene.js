@@ -9,6 +9,7 @@ export const GROUP_COLORS = ['#3b82f6', '#f59e0b', '#10b981', '#a855f7', '#ef444
   '#eab308', '#6366f1'];
 export const STATUS_COLORS = {
   planned: null, approved: null, // keep the group colour
+  pending: '#4b5563',             // while the cage is planned: not finished yet
   requested: '#a3e635', picked: '#facc15', placed: '#fb923c', tying: '#f472b6', tied: '#22c55e', failed: '#dc2626',
   selected: '#ffffff',
 };
