@@ -24,3 +24,14 @@ if(EXISTS /usr/bin/chromium AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/pl
 else()
   message(STATUS "chromium or web/node_modules/playwright-core missing (./run setup): web.e2e is not registered")
 endif()
+# The dashboard in Firefox (web/tests/firefox/): Debian's firefox-esr, headless, driven over
+# WebDriver BiDi by a small client of its own (playwright-core cannot drive a stock Firefox:
+# docs/dashboard.md, "Firefox"). A bounded smoke flow, about 20 s.
+if(EXISTS /usr/bin/firefox-esr AND EXISTS ${PROJECT_SOURCE_DIR}/web/node_modules/playwright-core)
+  add_test(NAME web.firefox COMMAND ${NODE} --test --test-concurrency=1 ${PROJECT_SOURCE_DIR}/web/tests/firefox/
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/web)
+  set_tests_properties(web.firefox PROPERTIES TIMEOUT 300 RESOURCE_LOCK chromium
+    ENVIRONMENT "REBARCELL_BINARY_DIR=${PROJECT_BINARY_DIR}")
+else()
+  message(STATUS "firefox-esr or web/node_modules/playwright-core missing (./run setup): web.firefox is not registered")
+endif()

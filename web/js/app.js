@@ -25,7 +25,23 @@ const state = {
 // cage's job is shown in the Plan tab; any cage's job shows in the cage list.
 const tracks = new Map();
 
-const view = new CellView($('view3d'));
+// The 3D view. A browser that cannot create a WebGL context (no GPU and WebGL blocklisted, as
+// Firefox does by default on a machine without one) gets everything but the view, and says so.
+function makeView() {
+  try {
+    return new CellView($('view3d'));
+  } catch (e) {
+    $('view-error').hidden = false;
+    $('view-tools').hidden = true;
+    $('view-error').textContent = `The 3D view is not available in this browser (${e.message}). ` +
+      'Everything else works; enable WebGL to see the cage and the cell.';
+    const noop = () => {};
+    return { bars: new Map(), groupColor: new Map(), setCell: noop, setCage: noop, clearCage: noop, fitToView: noop,
+      setBarStatus: noop, setBarVisible: noop, select: noop, setState: noop, setMovingBar: noop, setTieMarkers: noop,
+      showTiesUntil: () => 0, invalidate: noop, movingBar: () => null, pixelOnBar: () => null };
+  }
+}
+const view = makeView();
 let lastFrameBar = null;
 const playback = new Playback(view, {
   onFrame: (t, total, barIndex, playing) => {
@@ -208,6 +224,7 @@ async function openCage(id) {
   renderJob();
   playback.unload();
   $('cage-title').textContent = `${cage.name} — ${geometry.bars.length} bars`;
+  $('tab-bars').scrollTop = 0;
   if (geometry.cell) view.setCell(geometry.cell);
   view.setCage(geometry);
   view.fitToView();
@@ -629,6 +646,7 @@ async function loadPlan(id) {
   state.planEtag = res.etag;
   $('approval').textContent = '';
   $('approval').className = '';
+  $('approval').title = '';
   renderPlan();
   await loadTwin();
 }
@@ -692,8 +710,12 @@ function renderPlan() {
     setApproval('approved', `Approved by ${approved.approved_by} at ${approved.approved_at}. The plan and its programs are immutable.`);
   } else if (!r.verified) {
     const first = (r.failed || [])[0];
+    // The first reason's first clause (the whole of each reason is in the table below).
+    const short = first ? String(first.reason).split(/[;(]/)[0].trim() : '';
     setApproval('refused', `Cannot be approved: not verified — ${r.bars_failed ?? '?'} of ${total} bars did not plan` +
-      (first ? ` (first: ${first.mark}: ${first.reason})` : '') + '. The server refuses it (409 not-verified).');
+      (first ? ` (first: ${first.mark}: ${short}${short.length < String(first.reason).length ? ' …' : ''}; every reason is in the table below)` : '') +
+      '. The server refuses it (409 not-verified).');
+    $('approval').title = first ? `${first.mark}: ${first.reason}` : '';
   }
   const rp = r.replan;
   if (rp) {

@@ -5,8 +5,10 @@
 // Planning, playback, approval and the live build are in plan.test.mjs.
 import test from 'node:test';
 import assert from 'node:assert/strict';
+import { mkdirSync } from 'node:fs';
+import path from 'node:path';
 import {
-  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, waitReady,
+  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, waitReady, ARTIFACTS,
 } from './harness.mjs';
 
 let server, browser;
@@ -156,4 +158,38 @@ test('rc6 in the dashboard: 224 bars drawn, cell around it', async () => {
   assert.ok(lit > 1000, `the 3D canvas looks blank (${lit})`);
   assertConsole(page);
   await page.context().close();
+});
+
+test('without WebGL the dashboard still works and says the 3D view is not available', async () => {
+  const up = await api(server, 'POST', '/api/v1/cages?name=no-webgl', { body: cli('cage', 'generate', 'rc1') });
+  assert.equal(up.status, 201, up.text);
+  const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+  // A browser that refuses WebGL (Firefox blocklists it on a machine without a GPU).
+  await context.addInitScript((t) => {
+    const getContext = HTMLCanvasElement.prototype.getContext;
+    HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
+      return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
+    };
+    if (!sessionStorage.getItem('rebarcell.token')) sessionStorage.setItem('rebarcell.token', t);
+  }, server.engineer);
+  const page = await context.newPage();
+  page.errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') page.errors.push(m.text()); });
+  page.on('pageerror', (e) => page.errors.push(`uncaught: ${e.stack || e}`));
+  await page.goto(server.base + '/');
+  await waitReady(page);
+  assert.equal(await page.evaluate(() => document.body.dataset.ready), 'signed-in');
+  assert.equal(await page.locator('#view-error').isVisible(), true);
+  assert.match(await page.locator('#view-error').textContent(), /The 3D view is not available in this browser \(.+\)\. Everything else works/);
+  // The cages, the bar table and the tabs work.
+  await page.locator('#cage-list tbody tr', { has: page.locator('td:first-child', { hasText: /^no-webgl$/ }) }).click();
+  await page.waitForFunction(() => document.getElementById('cage-title').textContent === 'no-webgl — 30 bars');
+  assert.equal(await page.locator('#bar-table tbody tr').count(), 30);
+  await page.click('#tabs button[data-tab="plan"]');
+  assert.equal(await page.locator('#plan-start').isVisible(), true);
+  mkdirSync(ARTIFACTS, { recursive: true });
+  await page.screenshot({ path: path.join(ARTIFACTS, 'e2e-no-webgl.png') });
+  // three.js logs why it has no context; nothing else may fail.
+  assertConsole(page, [/THREE.WebGLRenderer: .*WebGL context/]);
+  await context.close();
 });
