@@ -84,7 +84,7 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
   });
   await page.click('#plan-start');
   await page.waitForFunction(() => /running/.test(document.getElementById('job-text').textContent), null, { timeout: 60000 });
-  await page.waitForFunction(() => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === 'rc1' && tr.cells[2].textContent === 'planning'));
+  await page.waitForFunction(() => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === 'rc1' && /^planning/.test(tr.cells[2].textContent)));
   // rc1 plans in 10-25 s on an idle 2-core machine; the longest bar (a threaded longitudinal bar
   // exhausting its budget) bounds it, and a loaded machine takes several times longer.
   await page.waitForFunction(() => document.getElementById('job-progress').value === 1 && !document.getElementById('plan-box').hidden, null, { timeout: 400000 });
