@@ -1683,14 +1683,17 @@ class SqliteStore final : public Store {
   // the bar was last picked (a re-picked bar is tied anew), or nullopt.
   std::optional<std::int64_t> TieMadeBefore(Connection& c, ExecutionId execution, model::RebarId bar,
                                             model::TieId tie) {
+    // MIN() with a bare column (SQLite: the row of the minimum), not ORDER BY ... LIMIT 1: the
+    // sorter that an ORDER BY opens allocates and frees a large buffer on every call, which cost
+    // ~8x the CPU of the whole ingestion per event (perf: TLB flushes from brk).
     Statement s = c.Prepare(
-        "SELECT cell_seq FROM cell_events WHERE execution_id = ?1 AND bar_id = ?2 AND tie_id = ?3 "
-        "AND kind IN ('tie_made', 'tie_done') AND event_seq > COALESCE((SELECT MAX(event_seq) "
-        "FROM cell_events WHERE execution_id = ?1 AND bar_id = ?2 AND kind = 'bar_picked'), 0) "
-        "ORDER BY event_seq LIMIT 1");
+        "SELECT cell_seq, MIN(event_seq) FROM cell_events WHERE execution_id = ?1 AND bar_id = ?2 "
+        "AND tie_id = ?3 AND kind IN ('tie_made', 'tie_done') AND event_seq > COALESCE((SELECT "
+        "MAX(event_seq) FROM cell_events WHERE execution_id = ?1 AND bar_id = ?2 AND kind = "
+        "'bar_picked'), 0)");
     s.Bind(1, execution.value()).Bind(2, bar.value()).Bind(3, tie.value());
     if (!s.Step()) return std::nullopt;
-    return s.Int(0);
+    return s.OptInt(0);
   }
 
   // Applies one bar event to the twin; returns the seq of the "twin" event it appends. A
