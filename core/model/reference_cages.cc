@@ -969,10 +969,13 @@ Cage GenerateRc5(const Rc5Params& p) {
   const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
                                 const std::vector<Crossing>& cr) {
     std::vector<bool> t = MatTies(info, cr);
-    // U-bars: one tie per leg, at the crossing nearest the web.
+    // U-bars: 2 ties, the first and last crossing of the top leg. The bottom leg lies under the
+    // top leg in the U's own plane, so no tool axis perpendicular to both bars reaches it when
+    // the U is placed (the table below, its own top leg above): not a tie point (issue 7.1).
     PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int leg, const std::vector<std::size_t>& ks) {
-      if (ks.empty()) return;
-      t[leg == 0 ? ks.back() : ks.front()] = true;
+      if (leg != 1 || ks.empty()) return;
+      t[ks.front()] = true;
+      t[ks.back()] = true;
     });
     // S-links: both crossings with the horizontals (one per face).
     PerLeg(cage, info, cr, Role::kSLink, [](const BarInfo& o) { return o.role == Role::kMatX; },
@@ -1077,11 +1080,13 @@ Cage GenerateRc6(const Rc6Params& p) {
   const TieSelector select = [](const Cage& cage, const std::vector<BarInfo>& info,
                                 const std::vector<Crossing>& cr) {
     std::vector<bool> t = MatTies(info, cr);
-    // U-bars: 4 ties, the first and last crossing of each leg with the mat it lies in.
-    PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int, const std::vector<std::size_t>& ks) {
-      if (ks.empty()) return;
-      t[ks.front()] = true;
-      t[ks.back()] = true;
+    // U-bars: 4 ties, every crossing of the top leg with the top mat. The bottom leg lies under
+    // the top leg in the U's own plane: with the table below and its own top leg above, no tool
+    // axis perpendicular to both bars reaches it once the U is in place (issue 7.1: a tie is
+    // approached from the side that is open when it is made), so it is not a tie point.
+    PerLeg(cage, info, cr, Role::kUBar, IsMat, [&](int leg, const std::vector<std::size_t>& ks) {
+      if (leg != 1) return;
+      for (std::size_t k : ks) t[k] = true;
     });
     return t;
   };

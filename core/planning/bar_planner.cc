@@ -107,6 +107,7 @@ class Planner {
   CellQ Idle(const CellQ& q) const {
     CellQ out = cell_.WithSafePosition(q, kTyingRobot);
     out[RobotOffset(kTyingRobot) + 1] = p_.idle_tying_gantry_y_m;
+    out[RobotOffset(kTyingRobot) + 3] = p_.idle_tying_arm_j1_rad;
     return out;
   }
   StepAdjust MiddleFollows() const {
@@ -126,6 +127,17 @@ class Planner {
   bool SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
                               const std::vector<int>& gripping, CellQ& q_approach,
                               std::vector<Waypoint>& in_path);
+  // The same search without failing the plan: false and the reasons in `why` when none found.
+  bool FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
+                            const std::vector<int>& gripping, CellQ& q_approach,
+                            std::vector<Waypoint>& in_path, std::string* why);
+  // Completes the tie instructions (issue 7.4): each tie is tried with the robots the
+  // instructions leave holding the bar; one robot 2 cannot reach so waits for one more release
+  // (robot 3 first, then robot 1, then both), and the ties are reordered into the chain none ->
+  // one -> both released, keeping their order within each stage. Releases only ever come
+  // earlier than instructed, and after at least two ties. Reorders ties_ and rewrites
+  // releases_ when something changed; fails the plan when a tie is unreachable in every stage.
+  bool DeriveTieInstructions();
 
   void Add(DeconstructionKind kind, MotionKind motion, std::vector<Waypoint> waypoints,
            const BarScene& scene, std::optional<model::RobotIndex> robot,
@@ -164,6 +176,19 @@ class Planner {
   Waypoint cur_;
   std::vector<int> gripping_now_;
   std::vector<Waypoint> let_go_;  // the last successful LetGo
+  // The bar's ties in the order they are made and the releases among them: the task's, or
+  // derived by DeriveTieInstructions when the task has no releases.
+  std::vector<model::TiePoint> ties_;
+  std::vector<model::Release> releases_;
+  // Tie configurations DeriveTieInstructions found, by tie and holding robots, with the scene
+  // they were checked in; the tie phase takes them when its scene is the same.
+  struct FoundTie {
+    std::vector<int> holding;
+    CellQ q_scene;
+    CellQ q_approach;
+    std::vector<Waypoint> in_path;
+  };
+  std::map<std::int64_t, std::vector<FoundTie>> found_ties_;
 };
 
 bool Planner::Fail(PlanStatus status, const std::string& what, const CellQ* q) {
@@ -239,6 +264,8 @@ void Planner::Add(DeconstructionKind kind, MotionKind motion, std::vector<Waypoi
 }
 
 bool Planner::Setup() {
+  ties_ = task_.ties;
+  releases_ = task_.releases;
   rebar_ = cage_.FindBar(task_.bar);
   bar_index_ = world_.bar_index(task_.bar);
   if (rebar_ == nullptr || bar_index_ < 0) {
@@ -711,6 +738,16 @@ bool Planner::ReturnAndRegrasp(model::RobotIndex r, bool middle_follows) {
 bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
                                      const std::vector<int>& gripping, CellQ& q_approach,
                                      std::vector<Waypoint>& in_path) {
+  std::string why;
+  if (FindTieConfiguration(tie, q_scene, gripping, q_approach, in_path, &why)) return true;
+  if (why == "cancelled") return false;
+  plan_.failed_tie = tie.id;
+  return Fail(PlanStatus::kNoTieConfiguration, why, &q_scene);
+}
+
+bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
+                                   const std::vector<int>& gripping, CellQ& q_approach,
+                                   std::vector<Waypoint>& in_path, std::string* why) {
   const RigidTransform X_CellTie = world_.X_CellCage() * tie.X_CageTie;
   const double sep = cell_.description().min_gantry_x_separation_m;
   const double x_lo = q_scene[RobotOffset(0)] + sep;
@@ -721,7 +758,10 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
   const int o = RobotOffset(kTyingRobot);
   RejectTally tally;
   for (int s = 0; s < p_.tie.max_samples; ++s) {
-    if (Cancelled()) return false;
+    if (Cancelled()) {
+      *why = "cancelled";
+      return false;
+    }
     ++stats_.samples;
     const double roll = rng_.Uniform(-M_PI, M_PI);
     const RigidTransform X_tcp = X_CellTie * RigidTransform(geometry::RotZ(roll), Eigen::Vector3d::Zero());
@@ -784,22 +824,148 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
       return true;
     }
   }
-  plan_.failed_tie = tie.id;
-  return Fail(PlanStatus::kNoTieConfiguration,
-              "no configuration of robot 2 reaches tie #" + std::to_string(tie.id.value()) +
-                  " (bars #" + std::to_string(tie.bar_a.value()) + " and #" + std::to_string(tie.bar_b.value()) +
-                  ") with its " + std::to_string(p_.tie.approach_m) + " m approach in " +
-                  std::to_string(p_.tie.max_samples) + " samples: " + tally.Describe(),
-              &q_scene);
+  std::string holders;
+  for (int r : gripping) holders += (holders.empty() ? "" : " and ") + std::to_string(r + 1);
+  *why = "no configuration of robot 2 reaches tie #" + std::to_string(tie.id.value()) +
+         " (bars #" + std::to_string(tie.bar_a.value()) + " and #" + std::to_string(tie.bar_b.value()) +
+         ") with its " + std::to_string(p_.tie.approach_m) + " m approach in " +
+         std::to_string(p_.tie.max_samples) + " samples while " +
+         (holders.empty() ? std::string("no robot") : "robot " + holders) + " holds the bar: " +
+         tally.Describe();
+  return false;
+}
+
+bool Planner::DeriveTieInstructions() {
+  if (!p_.tie.derive_releases || ties_.empty()) return true;
+  found_ties_.clear();
+  // Release sets as bit masks: 1 = robot 1 has let go, 2 = robot 3 has, 3 = both.
+  auto bit = [](int robot) { return robot == 0 ? 1 : 2; };
+  auto holding_of = [](int released) {
+    std::vector<int> h;
+    if (!(released & 1)) h.push_back(0);
+    if (!(released & 2)) h.push_back(2);
+    return h;
+  };
+  // The scene of a tie: the holding robots on their grips, the others at home.
+  auto reachable = [&](const model::TiePoint& tie, int released, std::string* why) {
+    const std::vector<int> holding = holding_of(released);
+    CellQ q = cell_.home();
+    for (int r : holding) q.segment<kRobotDof>(RobotOffset(r)) = q_place_.segment<kRobotDof>(RobotOffset(r));
+    CellQ q_app;
+    std::vector<Waypoint> in_path;
+    if (!FindTieConfiguration(tie, q, holding, q_app, in_path, why)) return false;
+    found_ties_[tie.id.value()].push_back({holding, q, q_app, std::move(in_path)});
+    return true;
+  };
+  const std::size_t n = ties_.size();
+  std::vector<int> given(n), final_set(n);
+  {
+    int m = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (const model::Release& r : releases_) {
+        if (r.before_tie == ties_[i].id) m |= bit(r.robot);
+      }
+      given[i] = m;
+    }
+  }
+  // Each tie in the release set the instructions give it, else with one more robot released
+  // (robot 3 first), else with both.
+  bool changed = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::string why;
+    if (reachable(ties_[i], given[i], &why)) {
+      final_set[i] = given[i];
+      continue;
+    }
+    if (why == "cancelled") return false;
+    changed = true;
+    int found = -1;
+    for (int extra : {2, 1}) {
+      const int cand = given[i] | extra;
+      if (cand == given[i] || cand == 3) continue;
+      std::string w;
+      if (reachable(ties_[i], cand, &w)) {
+        found = cand;
+        break;
+      }
+      if (w == "cancelled") return false;
+    }
+    if (found < 0 && given[i] != 3) {
+      std::string w;
+      if (reachable(ties_[i], 3, &w)) found = 3;
+      if (w == "cancelled") return false;
+    }
+    if (found < 0) {
+      plan_.failed_tie = ties_[i].id;
+      return Fail(PlanStatus::kNoTieConfiguration,
+                  why + " (nor with robot 1, robot 3 or both of them released)");
+    }
+    final_set[i] = found;
+  }
+  if (!changed) return true;  // the instructions stand as given
+  // Releases are for good: the sets must form a chain none -> one robot -> both. Ties that want
+  // the other single robot released wait until both have let go.
+  const auto c1 = std::count(final_set.begin(), final_set.end(), 1);
+  const auto c2 = std::count(final_set.begin(), final_set.end(), 2);
+  int given_single = 0;
+  for (int g : given) {
+    if (g == 1 || g == 2) given_single = g;
+  }
+  const int single = c1 > c2 ? 1 : c2 > c1 ? 2 : (given_single != 0 ? given_single : 2);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (final_set[i] == 0 || final_set[i] == single || final_set[i] == 3) continue;
+    std::string why;
+    if (!reachable(ties_[i], 3, &why)) {
+      if (why == "cancelled") return false;
+      plan_.failed_tie = ties_[i].id;
+      return Fail(PlanStatus::kNoTieConfiguration,
+                  why + " (it needs robot " + std::to_string(final_set[i] == 1 ? 1 : 3) +
+                      " released, other ties robot " + std::to_string(single == 1 ? 1 : 3) + ")");
+    }
+    final_set[i] = 3;
+  }
+  auto stage = [&](int set) { return set == 0 ? 0 : set == 3 ? 2 : 1; };
+  std::vector<std::size_t> idx(n);
+  for (std::size_t i = 0; i < n; ++i) idx[i] = i;
+  std::stable_sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) {
+    return stage(final_set[a]) < stage(final_set[b]);
+  });
+  // The bar stays in place on two ties before a placing robot lets go (fewer only when the
+  // instructions themselves release earlier).
+  const auto before_given = std::count(given.begin(), given.end(), 0);
+  const auto before_now = std::count(final_set.begin(), final_set.end(), 0);
+  const auto needed = std::min<std::ptrdiff_t>(2, before_given);
+  if (before_now < needed) {
+    const std::size_t first = idx[static_cast<std::size_t>(before_now)];
+    plan_.failed_tie = ties_[first].id;
+    return Fail(PlanStatus::kNoTieConfiguration,
+                "robot 2 reaches only " + std::to_string(before_now) + " of the ties of the bar while both placing robots hold it, and a placing robot may let go only after " +
+                    std::to_string(needed) + " ties hold the bar; tie #" + std::to_string(ties_[first].id.value()) +
+                    " needs a robot released");
+  }
+  std::vector<model::TiePoint> ordered;
+  releases_.clear();
+  int prev = 0;
+  for (std::size_t i : idx) {
+    const int now = final_set[i];
+    for (int robot : {0, 2}) {
+      if ((now & bit(robot)) && !(prev & bit(robot))) releases_.push_back({ties_[i].id, robot});
+    }
+    prev = now;
+    ordered.push_back(ties_[i]);
+  }
+  ties_ = std::move(ordered);
+  return true;
 }
 
 bool Planner::PlanTiePhase() {
   // De-construction order: all robots home; the robots that still grip at the end of the build
   // come back and grip; then the ties are undone from the last to the first, and after each the
   // robots that the build released before it come back.
-  const std::vector<model::TiePoint>& ties = task_.ties;
+  if (!DeriveTieInstructions()) return false;
+  const std::vector<model::TiePoint>& ties = ties_;
   std::vector<int> released;
-  for (const model::Release& r : task_.releases) {
+  for (const model::Release& r : releases_) {
     if (std::find(released.begin(), released.end(), r.robot) == released.end()) {
       released.push_back(r.robot);
     }
@@ -845,7 +1011,24 @@ bool Planner::PlanTiePhase() {
     std::sort(gripping_at_tie.begin(), gripping_at_tie.end());
     CellQ q_app;
     std::vector<Waypoint> in_path;
-    if (!SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
+    bool found = false;
+    if (auto it = found_ties_.find(tie.id.value()); it != found_ties_.end()) {
+      // The placing robots stand where the derivation checked this tie (up to IK rounding).
+      for (const FoundTie& f : it->second) {
+        if (f.holding != gripping_at_tie) continue;
+        const double d = std::max(
+            (f.q_scene.segment<kRobotDof>(RobotOffset(0)) - q_scene.segment<kRobotDof>(RobotOffset(0))).cwiseAbs().maxCoeff(),
+            (f.q_scene.segment<kRobotDof>(RobotOffset(2)) - q_scene.segment<kRobotDof>(RobotOffset(2))).cwiseAbs().maxCoeff());
+        if (d > 1e-6) continue;
+        q_app = f.q_approach;
+        q_app.segment<kRobotDof>(RobotOffset(0)) = q_scene.segment<kRobotDof>(RobotOffset(0));
+        q_app.segment<kRobotDof>(RobotOffset(2)) = q_scene.segment<kRobotDof>(RobotOffset(2));
+        in_path = f.in_path;
+        found = true;
+        break;
+      }
+    }
+    if (!found && !SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
     const BarScene scene{gripping_now_, false, nullptr};
     MotionKind motion = MotionKind::kJoint;
     std::string why;
@@ -886,7 +1069,7 @@ bool Planner::PlanTiePhase() {
     std::vector<Waypoint> out(in.rbegin(), in.rend());
     Add(DeconstructionKind::kUntie, MotionKind::kLinearTcp, std::move(out), at_tie, kTyingRobot,
         tie.id, true, true);
-    for (const model::Release& r : task_.releases) {
+    for (const model::Release& r : releases_) {
       if (r.before_tie == tie.id) pending.push_back(r.robot);
     }
   }

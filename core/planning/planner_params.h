@@ -52,6 +52,10 @@ struct PlaceParams {
 struct TieParams {
   int max_samples = 300;           // gantry + tool-roll samples per tie
   double approach_m = 0.08;        // linear approach of the tying tool along its axis
+  // Complete the tie instructions (issue 7.4): when robot 2 cannot reach a tie with the robots
+  // the instructions leave holding the bar, a placing robot lets go earlier (never later than
+  // instructed, and only after two ties hold the bar) and that tie moves after the release.
+  bool derive_releases = true;
 };
 
 // Pick-and-place search (seed §5.4).
@@ -74,6 +78,13 @@ struct PlannerParams {
   // arm at the cell's safe position): the far side of the table, out of the corridor the bars
   // travel through between the cage and the fixture (the cell's safe y, 2.7 m, lies in it).
   double idle_tying_gantry_y_m = 0.3;
+  // Joint 1 of the tying robot while it waits (rad; the rest of the arm is the cell's safe
+  // arm). The safe arm folded at J1 = 0 leans along the gantry x axis, 0.31 m towards robot 1
+  // (link_2) and 0.43 m towards robot 3 (forearm); turned to +90° it leans across the rails,
+  // out over the outside of the cell, and stays within 0.14 m of its own gantry in x. Placing
+  // robots straddling a transverse bar or a U-bar stand only two separations (0.8 m) apart,
+  // and at J1 = 0 the waiting robot hit their bases.
+  double idle_tying_arm_j1_rad = 1.5707963267948966;
   // Workspace sampling of gantry positions (seed §6.2): r = reach·Beta(1.5, 2.5), φ triangular.
   double beta_alpha = 1.5;
   double beta_beta = 2.5;

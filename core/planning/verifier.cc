@@ -76,6 +76,10 @@ class Checker {
   std::map<int, RigidTransform> X_BarGrip_;     // by robot
   std::vector<model::TiePoint> ties_;           // the bar's tie order
   std::map<std::int64_t, int> tie_first_made_;  // tie id -> global waypoint counter
+  // Release sets as bit masks (1: robot 1 has let go of the bar, 2: robot 3 has): what the
+  // instructions give each tie (tie order index), and what the plan had when it made the tie.
+  std::vector<int> instructed_released_;
+  std::map<std::int64_t, int> released_when_made_;
   std::map<std::int64_t, double> tie_best_m_;
   int counter_ = 0;
   bool bar_static_ = false;  // of the segment being checked
@@ -115,9 +119,16 @@ bool Checker::ReadCage() {
   }
   for (const auto& ti : s.tie_instructions) {
     if (ti.bar != plan_.bar) continue;
+    int released = 0;
     for (model::TieId id : ti.tie_order) {
+      for (const model::Release& r : ti.releases) {
+        if (r.before_tie == id) released |= r.robot == 0 ? 1 : 2;
+      }
       for (const model::TiePoint& t : s.ties) {
-        if (t.id == id) ties_.push_back(t);
+        if (t.id == id) {
+          ties_.push_back(t);
+          instructed_released_.push_back(released);
+        }
       }
     }
   }
@@ -210,7 +221,13 @@ void Checker::CheckWaypoint(int si, int wi) {
         }
       }
       if (p.norm() <= p_.tie_tolerance_m && axis <= p_.tie_axis_tolerance_rad) {
-        tie_first_made_.emplace(tie->id.value(), counter_);
+        if (tie_first_made_.emplace(tie->id.value(), counter_).second) {
+          int released = 0;
+          for (int r : {0, 2}) {  // the placing robots
+            if (std::find(s.gripping.begin(), s.gripping.end(), r) == s.gripping.end()) released |= r == 0 ? 1 : 2;
+          }
+          released_when_made_[tie->id.value()] = released;
+        }
       }
       auto& best = tie_best_m_.try_emplace(tie->id.value(), 1e9).first->second;
       best = std::min(best, p.norm());
@@ -325,8 +342,19 @@ void Checker::Run() {
         "the bar ends " + Fmt(last.X_CellBar.TranslationDistanceTo(target) * 1e3) + " mm, " +
             Fmt(last.X_CellBar.RotationAngleTo(target) * 180 / M_PI) + " deg from its place");
   }
-  int last_made = -1;
-  for (const model::TiePoint& t : ties_) {
+  // The tie order (docs/decisions.md, "tie instructions completed by the planner"): the plan
+  // may let a placing robot go earlier than instructed, never later, and make the ties that
+  // need it after that release; the ties made in each release stage keep their instructed
+  // order; releases are for good; a robot lets go only after as many ties as the instructions
+  // make before their first release hold the bar, at most two.
+  struct Made {
+    int counter, released, index;
+  };
+  std::vector<Made> made;
+  int instructed_before_release = 0;
+  for (std::size_t i = 0; i < ties_.size(); ++i) {
+    const model::TiePoint& t = ties_[i];
+    if (instructed_released_[i] == 0) ++instructed_before_release;
     const auto it = tie_first_made_.find(t.id.value());
     if (it == tie_first_made_.end()) {
       const auto b = tie_best_m_.find(t.id.value());
@@ -335,11 +363,33 @@ void Checker::Run() {
               (b == tie_best_m_.end() ? std::string("none") : Fmt(b->second * 1e3) + " mm") + ")");
       continue;
     }
-    if (it->second < last_made) {
+    const int released = released_when_made_.at(t.id.value());
+    if ((released & instructed_released_[i]) != instructed_released_[i]) {
       Add(ViolationKind::kTieMissed, -1, -1,
-          "tie #" + std::to_string(t.id.value()) + " is made out of the tie order");
+          "tie #" + std::to_string(t.id.value()) + " is made while a placing robot still holds the bar that the tie instructions release before it");
     }
-    last_made = std::max(last_made, it->second);
+    made.push_back({it->second, released, static_cast<int>(i)});
+  }
+  std::sort(made.begin(), made.end(), [](const Made& a, const Made& b) { return a.counter < b.counter; });
+  const int needed = std::min(2, instructed_before_release);
+  int before_release = 0;
+  for (std::size_t k = 0; k < made.size(); ++k) {
+    const Made& m = made[k];
+    const std::string id = std::to_string(ties_[static_cast<std::size_t>(m.index)].id.value());
+    if (m.released == 0) ++before_release;
+    if (m.released != 0 && before_release < needed) {
+      Add(ViolationKind::kTieMissed, -1, -1,
+          "tie #" + id + " is made after a placing robot let go of the bar held by only " +
+              std::to_string(before_release) + " ties (" + std::to_string(needed) + " needed)");
+    }
+    if (k == 0) continue;
+    const Made& p = made[k - 1];
+    if ((p.released & m.released) != p.released) {
+      Add(ViolationKind::kTieMissed, -1, -1,
+          "tie #" + id + " is made after a placing robot that had let go grips the bar again");
+    } else if (p.released == m.released && p.index > m.index) {
+      Add(ViolationKind::kTieMissed, -1, -1, "tie #" + id + " is made out of the tie order");
+    }
   }
 }
 

@@ -110,11 +110,13 @@ TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
 }
 
 // Tie counts of rebar-domain.md §6 (rc3 hoop variant: not in the notes, see docs/decisions.md;
-// mini: its 12 crossings, all on the perimeter but one interior one of odd parity).
+// mini: its 12 crossings, all on the perimeter but one interior one of odd parity; rc6: U-bars
+// tied on their top leg only, 3 crossings on the B-closing ones: 1 186, not the notes' 1 260,
+// see docs/decisions.md).
 TEST(ReferenceCagesTest, TieCountsMatchTheNotes) {
   const std::map<std::string, std::size_t> expect = {{"rc1", 139}, {"rc2", 252}, {"rc3", 185},
                                                      {"rc3-helix", 180}, {"rc4", 327}, {"rc5", 284},
-                                                     {"rc6", 1260}, {"mini", 11}};
+                                                     {"rc6", 1186}, {"mini", 11}};
   for (const auto& n : kAll) {
     ASSERT_TRUE(Get(n).supplementary.has_value()) << Label(n);
     EXPECT_EQ(Get(n).supplementary->ties.size(), expect.at(Label(n))) << Label(n);
@@ -503,6 +505,34 @@ TEST(ReferenceCagesTest, GenerationIsDeterministic) {
   for (const auto& n : kAll) {
     SCOPED_TRACE(Label(n));
     ExpectSameCage(Get(n), GenerateReferenceCage(n.name, n.variant));
+  }
+}
+
+// A U-bar lies in a vertical plane, its bottom leg under its top leg: once it is in place no
+// tool axis perpendicular to both bars reaches a crossing of the bottom leg, so every U-bar tie
+// of rc4, rc5 and rc6 is on the top leg (docs/decisions.md, tie patterns).
+TEST(ReferenceCagesTest, UBarTiesAreOnTheTopLeg) {
+  for (const std::string name : {"rc4", "rc5", "rc6"}) {
+    const Cage& cage = Get({name, ""});
+    std::map<std::int64_t, std::pair<double, double>> z_range;  // U-bar id -> lowest, highest z
+    for (const auto& b : cage.bars) {
+      if (b.shape != ShapeKind::kU) continue;
+      double lo = 1e9, hi = -1e9;
+      for (const auto& p : b.SampledCenterline_Cage().points) lo = std::min(lo, p.z()), hi = std::max(hi, p.z());
+      z_range[b.id.value()] = {lo, hi};
+    }
+    ASSERT_FALSE(z_range.empty()) << name;
+    int u_ties = 0;
+    for (const auto& t : cage.supplementary->ties) {
+      for (const auto id : {t.bar_a.value(), t.bar_b.value()}) {
+        const auto it = z_range.find(id);
+        if (it == z_range.end()) continue;
+        ++u_ties;
+        const auto [lo, hi] = it->second;
+        EXPECT_GT(t.X_CageTie.translation().z(), 0.5 * (lo + hi)) << name << " tie #" << t.id.value();
+      }
+    }
+    EXPECT_GE(u_ties, 2 * static_cast<int>(z_range.size())) << name;
   }
 }
 

@@ -77,6 +77,69 @@ TEST(BarPlannerTest, Rc6BarB38NearRobot1sHomePlansAndVerifies) {
   EXPECT_TRUE(v.ok) << DescribeVerdict(v);
 }
 
+// B-10 of rc6: robot 2 cannot reach tie #109 while both placing robots hold the bar (robot 3's
+// forearm is in the way), and the generated instructions release robot 3 only before the last
+// tie. The planner completes them (docs/decisions.md): robot 3 lets go earlier, after at least
+// two ties, tie #109 moves after that release, and the independent verifier accepts the order.
+TEST(BarPlannerTest, Rc6BarB10ReleasesRobot3EarlierThanInstructedToReachATie) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  collision::QueryContext ctx(*scene.world);
+  const model::Rebar* bar = nullptr;
+  for (const model::Rebar& b : scene.cage.bars) {
+    if (b.label() == "B-10") bar = &b;
+  }
+  ASSERT_NE(bar, nullptr);
+  const model::TieInstruction* instr = nullptr;
+  for (const auto& ti : scene.cage.supplementary->tie_instructions) {
+    if (ti.bar == bar->id) instr = &ti;
+  }
+  ASSERT_NE(instr, nullptr);
+  const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+  EXPECT_TRUE(v.ok) << DescribeVerdict(v);
+  // Ties in the order made, and the ties made before robot 3 first lets go.
+  std::vector<std::int64_t> made;
+  int ties_before_release = -1;
+  for (const Segment& s : plan.segments) {
+    if (s.kind == SegmentKind::kTie && s.tie_contact && s.tie &&
+        (made.empty() || made.back() != s.tie->value())) {
+      made.push_back(s.tie->value());
+    }
+    if (s.kind == SegmentKind::kRelease && ties_before_release < 0) {
+      ties_before_release = static_cast<int>(made.size());
+    }
+  }
+  std::vector<std::int64_t> instructed;
+  for (const model::TieId id : instr->tie_order) instructed.push_back(id.value());
+  EXPECT_NE(made, instructed) << "the instructed order was unreachable; the plan must differ";
+  std::vector<std::int64_t> a = made, b = instructed;
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  EXPECT_EQ(a, b) << "every instructed tie, once";
+  EXPECT_GE(ties_before_release, 2);
+  const auto at = std::find(made.begin(), made.end(), 109);
+  ASSERT_NE(at, made.end());
+  EXPECT_GE(at - made.begin(), ties_before_release) << "tie #109 after the first release";
+
+  // The same plan against instructions it does not follow: a tie order reversed, and a
+  // release before the first tie; the verifier names both.
+  model::Cage reordered = scene.cage;
+  for (auto& ti : reordered.supplementary->tie_instructions) {
+    if (ti.bar == bar->id) std::reverse(ti.tie_order.begin(), ti.tie_order.end());
+  }
+  const Verdict v2 = VerifyBarPlan(*scene.cell, *scene.world, ctx, reordered, plan);
+  EXPECT_FALSE(v2.ok);
+  EXPECT_NE(DescribeVerdict(v2).find("out of the tie order"), std::string::npos) << DescribeVerdict(v2);
+  model::Cage early = scene.cage;
+  for (auto& ti : early.supplementary->tie_instructions) {
+    if (ti.bar == bar->id) ti.releases = {{ti.tie_order.front(), 0}};
+  }
+  const Verdict v3 = VerifyBarPlan(*scene.cell, *scene.world, ctx, early, plan);
+  EXPECT_FALSE(v3.ok);
+  EXPECT_NE(DescribeVerdict(v3).find("still holds the bar"), std::string::npos) << DescribeVerdict(v3);
+}
+
 TEST(BarPlannerTest, SameSeedGivesByteIdenticalPlanOnOtherThreads) {
   const PlanningScene& scene = ReferenceScene("rc6");
   const model::RebarId bar = PlannableBar(scene);
