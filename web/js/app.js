@@ -141,6 +141,9 @@ function clearSession() {
   $('event-log').replaceChildren();
   $('plan-box').hidden = true;
   $('job-box').hidden = true;
+  $('plan-empty').hidden = true;
+  $('plans').hidden = true;
+  $('legend').hidden = true;
   $('stream-status').textContent = 'offline';
   $('stream-status').classList.remove('live');
   view.clearCage();
@@ -488,6 +491,7 @@ const fmtLeft = (s) => (s < 90 ? `${Math.round(s)} s` : `${Math.round(s / 60)} m
 
 function renderJob() {
   const t = state.job;
+  renderPlanEmpty();
   $('job-box').hidden = !t;
   if (!t) return;
   const j = t.job;
@@ -616,14 +620,15 @@ function renderPlanList() {
   $('plan-list').tBodies[0].replaceChildren(...items.map((it) => {
     const id = planItemId(it);
     const approved = planItemApproved(it);
-    const total = (it.bars_planned ?? 0) + (it.bars_failed ?? 0);
+    const total = it.bars_total ?? (it.bars_planned ?? 0) + (it.bars_failed ?? 0);
     const created = String(it.created_at ?? it.created ?? '');
     const badge = approved
       ? el('span', { className: 'badge immutable', textContent: 'approved · immutable', title: 'an approved plan cannot change' })
       : it.verified ? el('span', { className: 'badge verified', textContent: 'verified' })
         : el('span', { className: 'badge unverified', textContent: 'not verified', title: 'only a verified plan can be approved' });
     const tr = el('tr', {},
-      el('td', { textContent: String(id) }),
+      el('td', { textContent: String(id), title: it.replans_execution_id ? `replans the rest of execution ${it.replans_execution_id}` : '' },
+        it.replans_execution_id ? el('span', { className: 'muted', textContent: ' ↻' }) : ''),
       el('td', { textContent: created.replace('T', ' ').slice(0, 16), title: `${created}${it.job_id !== undefined ? ` · job ${it.job_id}` : ''}${it.content_hash ? ` · ${it.content_hash}` : ''}` }),
       el('td', { textContent: `${it.bars_planned ?? '?'}/${total || '?'}`, title: `${it.bars_planned ?? '?'} planned, ${it.bars_failed ?? '?'} failed` },
         it.bars_failed ? el('span', { className: 'status-failed', textContent: ` · ${it.bars_failed} failed` }) : ''),
@@ -638,6 +643,7 @@ function renderPlanList() {
     return tr;
   }));
   $('more-plans').hidden = !list?.cursor;
+  renderPlanEmpty();
 }
 
 async function loadPlan(id) {
@@ -656,9 +662,22 @@ const fmtStamp = (iso) => (iso ? String(iso).replace('T', ' ').replace(/(\.\d+)?
 
 const fmtTime = (s) => (s === undefined || s === null ? '–' : s < 120 ? `${s.toFixed(1)} s` : `${(s / 60).toFixed(1)} min`);
 
+// The Plan tab with neither a plan nor a job to show says so.
+function renderPlanEmpty() {
+  const empty = !!state.cage && !state.plan && !state.job;
+  $('plan-empty').hidden = !empty;
+  if (empty) {
+    $('plan-empty').textContent = state.plans?.items?.length
+      ? 'Pick one of this cage\'s plans in the sidebar to review it.'
+      : state.role === 'engineer' ? 'This cage has no plan yet: choose a seed and a thread count, then plan it.'
+        : 'This cage has no plan yet. An engineer can plan it.';
+  }
+}
+
 function renderPlan() {
   const p = state.plan;
   renderPlanList();
+  renderPlanEmpty();
   $('plan-box').hidden = !p;
   if (!p) { state.timeline = null; playback.unload(); return; }
   const r = p.report || {};
@@ -753,7 +772,7 @@ $('approve').onclick = async () => {
   const id = state.plan.id;
   try {
     await api.send('POST', `/api/v1/plans/${id}/approve`, undefined, { 'If-Match': state.planEtag || '' });
-    await loadPlan(id);
+    await Promise.all([loadPlan(id), loadPlanList()]);
     // the stream's plan event also arrives; the plan shown is the one just reloaded
   } catch (e) {
     const pr = e.problem || {};
@@ -768,7 +787,7 @@ $('approve').onclick = async () => {
     } else {
       text = `Not approved: ${pr.detail || e.message}`;
     }
-    try { await loadPlan(id); } catch { /* keep what is shown */ }
+    try { await Promise.all([loadPlan(id), loadPlanList()]); } catch { /* keep what is shown */ }
     setApproval('refused', text);
   }
 };
@@ -930,6 +949,12 @@ function onEvent(ev) {
       if (Array.isArray(d.bars_finished)) t.reportsBars = true;  // the server names the finished bars
       if (t.job.state === 'queued') t.job.state = 'running';
       for (const f of d.bars_finished || []) recordFinished(t, f, ev.seq);
+    } else if (d.type === 'job.requeued') {
+      // Its worker died: the next attempt plans again from the start and reports every bar again.
+      t.bars.clear();
+      t.reported = 0;
+      t.clock = { since: performance.now(), done: 0 };
+      t.job.state = d.state ?? 'queued';
     } else if (d.state) {
       t.job.state = d.state;
       if (d.error) t.job.error = d.error;

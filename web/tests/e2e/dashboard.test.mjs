@@ -117,6 +117,7 @@ test('sign in with a token: role shown, engineer-only actions hidden for a viewe
   await page.click('#tabs button[data-tab="plan"]');
   assert.equal(await page.locator('#plan-start').isVisible(), false);
   assert.equal(await page.locator('#approve').isVisible(), false);
+  assert.match(await page.locator('#plan-empty').textContent(), /no plan yet\. An engineer can plan it\./);
   // The token survives a reload of the tab (sessionStorage).
   await page.reload();
   await waitReady(page);

@@ -64,7 +64,7 @@ async function openCage(page, name) {
   await page.waitForFunction((n) => window.rebarcell.state.cage?.name === n, name, { timeout: 30000 });
 }
 
-test('plan rc1: live progress to 100 %, ETA, then every failure with its reason; playback; not approvable', { timeout: 480000 }, async () => {
+test('plan rc1: live progress to 100 %, ETA, failures with their reasons as they happen (before the plan is stored); playback; not approvable', { timeout: 480000 }, async () => {
   const page = await openDashboard(browser, server, server.engineer);
   await openCage(page, 'rc1');
   await page.click('#tabs button[data-tab="plan"]');
@@ -81,6 +81,22 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
     };
     new MutationObserver(watch).observe(document.getElementById('job-box'), { subtree: true, childList: true, characterData: true, attributes: true });
     setInterval(watch, 50);
+    // The first failure the page lists, and what the page shows at that moment: the job's state,
+    // whether a plan is open, the bar's colour in the 3D view and its row in the bar table.
+    window.firstFailure = null;
+    new MutationObserver(() => {
+      const li = document.querySelector('#job-failures li');
+      if (!li || window.firstFailure) return;
+      const { state, view } = window.rebarcell;
+      const bar = Number(li.dataset.bar);
+      const row = document.querySelector(`#bar-table tbody tr[data-bar="${bar}"]`);
+      window.firstFailure = {
+        bar, seq: Number(li.dataset.seq), text: li.textContent, jobState: state.job?.job.state, planOpen: !!state.plan,
+        viewStatus: view.bars.get(bar)?.status, tableStatus: row?.cells[7].textContent,
+        pending: [...view.bars.values()].filter((b) => b.status === 'pending').length,
+        counts: document.getElementById('job-text').textContent,
+      };
+    }).observe(document.getElementById('job-failures'), { childList: true, subtree: true });
   });
   await page.click('#plan-start');
   await page.waitForFunction(() => /running/.test(document.getElementById('job-text').textContent), null, { timeout: 60000 });
@@ -89,10 +105,13 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
   // exhausting its budget) bounds it, and a loaded machine takes several times longer.
   await page.waitForFunction(() => document.getElementById('job-progress').value === 1 && !document.getElementById('plan-box').hidden, null, { timeout: 400000 });
   const seen = await page.evaluate(() => window.seen);
+  const first = await page.evaluate(() => window.firstFailure);
   assert.ok(seen.values.some((v) => v > 0 && v < 1), `the progress bar never showed a partial value: ${seen.values}`);
   assert.ok(seen.texts.some((t) => /\d+ of 30 bars done \(\d+ %\)/.test(t)), `no "N of 30 bars" text: ${seen.texts.join(' | ')}`);
   assert.ok(seen.texts.some((t) => /seed 1, 2 threads/.test(t)), 'the seed and threads are not shown');
   assert.ok(seen.texts.some((t) => /about \d+ (s|min) left/.test(t)), `no estimate of the time left: ${seen.texts.join(' | ')}`);
+  assert.ok(seen.texts.some((t) => /\d+ of 30 bars done \(\d+ %\): \d+ planned, [1-9]\d* failed/.test(t) && /running/.test(t)),
+    `no running count of planned / failed bars: ${seen.texts.join(' | ')}`);
   // The results are what the server stored, failures included, each with its reason.
   const planId = await page.evaluate(() => window.rebarcell.state.plan.id);
   const { json: plan } = await api(server, 'GET', `/api/v1/plans/${planId}`);
@@ -115,6 +134,34 @@ test('plan rc1: live progress to 100 %, ETA, then every failure with its reason;
     assert.equal(row.reason, f.reason);
     assert.ok(row.reason.length > 20, `the reason for ${f.mark} says little: ${row.reason}`);
   }
+  // Failures as they happened: the first one was listed, with its reason, while the job was still
+  // running and before the plan existed: the progress event that carried it comes before the
+  // plan.created event in the stream (database order), and the page showed the bar red in the 3D
+  // view and failed in the bar table.
+  assert.ok(first, 'no failure was listed while planning');
+  assert.equal(first.jobState, 'running', `the first failure was listed when the job was ${first.jobState}`);
+  assert.equal(first.planOpen, false, 'the first failure was listed after the plan was open');
+  const stored = r.failed.find((f) => f.bar === first.bar);
+  assert.ok(stored, `the live failure of bar ${first.bar} is not a failure in the stored plan`);
+  assert.ok(first.text.startsWith(`${stored.mark} — `), first.text);
+  assert.ok(first.text.endsWith(stored.reason), `live: ${first.text}; stored: ${stored.reason}`);
+  assert.equal(first.viewStatus, 'failed');
+  assert.match(first.tableStatus, /^failed: /);
+  assert.match(first.counts, /running — \d+ of 30 bars done \(\d+ %\): \d+ planned, [1-9]\d* failed/);
+  const planCreatedSeq = await page.evaluate((id) => Number(document.querySelector(
+    `#event-log li[data-type="plan.created"][data-plan="${id}"]`)?.dataset.seq), planId);
+  assert.ok(planCreatedSeq > 0, 'the plan.created event is not in the event log');
+  assert.ok(first.seq < planCreatedSeq, `the failure came with event ${first.seq}, the plan with ${planCreatedSeq}`);
+  // Every bar was reported finished exactly once, and the live list is the stored one.
+  const track = await page.evaluate((id) => {
+    const t = [...window.rebarcell.tracks.values()].find((x) => x.job.plan_id === id);
+    return t && { reported: t.reported, bars: [...t.bars.values()] };
+  }, planId);
+  assert.equal(track.reported, 30, 'bars_finished did not name each bar once');
+  assert.equal(track.bars.length, 30);
+  assert.deepEqual(track.bars.filter((b) => b.status !== 'success').map((b) => b.bar).sort((a, b) => a - b),
+    r.failed.map((f) => f.bar).sort((a, b) => a - b));
+  assert.equal(await page.locator('#job-failures li').count(), r.bars_failed);
   // Not verified: approval refused up front, with the reason; the server says the same (409).
   if (!r.verified) {
     assert.equal(await page.locator('#approve').isDisabled(), true);
@@ -278,6 +325,7 @@ test('approve: a stale ETag fails and says who approved it meanwhile; the curren
   const b = await uploadSubset(['D-3'], 'rc1-D-3');
   const planA = await planThroughApi(a.id);
   const planB = await planThroughApi(b.id);
+  const planB2 = await planThroughApi(b.id, 2);  // a second plan of cage B, for the cage's plan list
   assert.equal(planA.report.verified, true, JSON.stringify(planA.report.failed));
   assert.equal(planB.report.verified, true, JSON.stringify(planB.report.failed));
   const page = await openDashboard(browser, server, server.engineer);
@@ -303,9 +351,20 @@ test('approve: a stale ETag fails and says who approved it meanwhile; the curren
   assert.match(await page.locator('#plan-title').textContent(), /approved · immutable/);
   assert.equal(await page.locator('#approve').isDisabled(), true);
   await screenshotAndCheckCanvas(page, 'e2e-approve-stale');
-  // Cage B with the current ETag: approved.
+  // Cage B: its two plans in the sidebar, newest first; the first plan is picked there to review.
   await openCage(page, 'rc1-D-3');
+  const planRows = () => page.evaluate(() => [...document.querySelectorAll('#plan-list tbody tr')].map((tr) =>
+    ({ id: Number(tr.dataset.plan), text: tr.textContent, selected: tr.classList.contains('selected') })));
+  await page.waitForFunction((n) => document.querySelectorAll('#plan-list tbody tr').length === n, 2);
+  assert.deepEqual((await planRows()).map((r) => r.id), [planB2.id, planB.id]);
+  assert.match(await page.locator('#plans-title').textContent(), /^Plans of rc1-D-3$/);
+  await page.click(`#plan-list tbody tr[data-plan="${planB.id}"]`);
   await page.waitForFunction((id) => window.rebarcell.state.plan?.id === id, planB.id);
+  assert.equal(await page.evaluate(() => window.rebarcell.state.tab), 'plan');
+  assert.match(await page.locator('#plan-title').textContent(), new RegExp(`^Plan ${planB.id} of rc1-D-3 `));
+  assert.deepEqual((await planRows()).map((r) => r.selected), [false, true]);
+  for (const r of await planRows()) assert.match(r.text, /1\/1verified$/, `plan ${r.id} in the list: ${r.text}`);
+  // With the current ETag: approved.
   await page.click('#approve');
   await page.waitForFunction(() => document.getElementById('approval').classList.contains('approved'), null, { timeout: 30000 });
   assert.match(await page.locator('#approval').textContent(), /Approved by token\/\d+ at .* immutable/);
@@ -317,6 +376,11 @@ test('approve: a stale ETag fails and says who approved it meanwhile; the curren
   // The bars of the approved plan are approved in the twin; the cage list says so.
   await page.waitForFunction(() => (window.rebarcell.state.twin?.bars || []).every((x) => x.state === 'approved'));
   await page.waitForFunction(() => ['rc1-D-2', 'rc1-D-3'].every((n) => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === n && tr.cells[2].textContent === 'approved')));
+  // The list marks the approved plan immutable, and only that one.
+  await page.waitForFunction((id) => /approved · immutable/.test(document.querySelector(`#plan-list tbody tr[data-plan="${id}"]`)?.textContent), planB.id);
+  const after = await planRows();
+  assert.match(after.find((r) => r.id === planB.id).text, /approved · immutable$/);
+  assert.doesNotMatch(after.find((r) => r.id === planB2.id).text, /approved/);
   const lit = await screenshotAndCheckCanvas(page, 'e2e-approve-current');
   assert.ok(lit > 100, `the 3D canvas looks blank (${lit})`);
   // The programs the server made at approval download byte for byte.
