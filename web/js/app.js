@@ -308,7 +308,7 @@ function renderBars() {
     let cls = `status-${t?.state ?? 'none'}`, title = t?.failure_reason ?? '';
     if (job) {
       const f = job.bars.get(b.id);
-      status = !f ? 'planning…' : f.status === 'success' ? (f.reused ? 'planned (reused)' : 'planned') : `failed: ${f.status.replaceAll('_', ' ')}`;
+      status = !f ? 'not finished yet' : f.status === 'success' ? (f.reused ? 'planned (reused)' : 'planned') : `failed: ${f.status.replaceAll('_', ' ')}`;
       cls = !f ? 'status-none' : f.status === 'success' ? 'status-planned' : 'status-failed';
       title = f?.message ?? '';
     }
@@ -524,10 +524,12 @@ function renderJob() {
     ? `Failed so far (${failures.length}):`
     : `Failed (${failures.length}):`;
   $('job-failures').replaceChildren(...failures.map((f) => {
-    const li = el('li', {}, el('b', { textContent: f.mark }), ` — ${f.status.replaceAll('_', ' ')}: ${f.message || 'no reason given'}`);
+    // The planner's reason usually starts with the status word; it is not repeated then.
+    const why = !f.message ? `${f.status}: no reason given` : f.message.startsWith(f.status) ? f.message : `${f.status}: ${f.message}`;
+    const li = el('li', {}, el('b', { textContent: f.mark }), ` — ${why}`);
     li.dataset.bar = f.bar;
     li.dataset.seq = f.seq;
-    li.title = 'show this bar';
+    li.title = `${f.mark}: ${why}\n(click: show this bar)`;
     li.onclick = () => selectBar(f.bar, 'list');
     return li;
   }));
@@ -629,7 +631,7 @@ function renderPlanList() {
     const tr = el('tr', {},
       el('td', { textContent: String(id), title: it.replans_execution_id ? `replans the rest of execution ${it.replans_execution_id}` : '' },
         it.replans_execution_id ? el('span', { className: 'muted', textContent: ' ↻' }) : ''),
-      el('td', { textContent: created.replace('T', ' ').slice(0, 16), title: `${created}${it.job_id !== undefined ? ` · job ${it.job_id}` : ''}${it.content_hash ? ` · ${it.content_hash}` : ''}` }),
+      el('td', { textContent: created.replace('T', ' ').slice(5, 16), title: `${created}${it.job_id !== undefined ? ` · job ${it.job_id}` : ''}${it.content_hash ? ` · ${it.content_hash}` : ''}` }),
       el('td', { textContent: `${it.bars_planned ?? '?'}/${total || '?'}`, title: `${it.bars_planned ?? '?'} planned, ${it.bars_failed ?? '?'} failed` },
         it.bars_failed ? el('span', { className: 'status-failed', textContent: ` · ${it.bars_failed} failed` }) : ''),
       el('td', {}, badge));
