@@ -119,7 +119,7 @@ TEST(CrashTest, KillNineDuringIngestionJobsAndApprovalsLosesNothingAcknowledged)
   ASSERT_TRUE(std::filesystem::exists(kBinary)) << kBinary << " is not built";
   TempDir dir;
   const std::string db = dir.File("crash.db");
-  constexpr int kIterations = 8;
+  constexpr int kIterations = 20;  // issue 9: 20 random kill points in CI
   Fixture f = Prepare(db, kIterations * 3);
   std::mt19937_64 rng(20261213);  // kill moments; the seed is in the test name's trace below
   std::int64_t next_seq = 3;
@@ -127,8 +127,7 @@ TEST(CrashTest, KillNineDuringIngestionJobsAndApprovalsLosesNothingAcknowledged)
   std::vector<std::int64_t> acked_jobs;
   std::vector<std::int64_t> acked_approvals;
   std::size_t next_plan = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(45);
-  for (int it = 0; it < kIterations && std::chrono::steady_clock::now() < deadline; ++it) {
+  for (int it = 0; it < kIterations; ++it) {
     SCOPED_TRACE("iteration " + std::to_string(it) + " (seed 20261213)");
     ServerProcess server(dir, db, 0);
     ASSERT_NE(server.port(), 0) << "server did not start; see " << dir.File("server.log");
