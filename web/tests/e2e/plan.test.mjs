@@ -294,7 +294,12 @@ test('live build on mini: a simulated cell posts events, bars change colour as p
   assert.equal(new Set(logged).size, logged.length, 'an event was shown twice');
   // A fault: the bar is found displaced; the execution pauses; the banner says what and where.
   await postEvents(execution, [ev('fault', { bar: next1.id, message: 'bar displaced by 14 mm' })]);
-  await page.waitForFunction(() => !document.getElementById('fault-banner').hidden, null, { timeout: 15000 });
+  // One fault changes two topics (the bar on 'twin', the execution on 'execution', docs/api.md):
+  // the banner shows the bar's failure first and the pause once the second event is in.
+  await page.waitForFunction(() => {
+    const b = document.getElementById('fault-banner');
+    return !b.hidden && b.textContent.includes('paused');
+  }, null, { timeout: 15000 });
   const banner = await page.locator('#fault-banner').textContent();
   assert.match(banner, /FAULT/);
   assert.match(banner, new RegExp(`paused: fault at bar ${next1.mark}: bar displaced by 14 mm`));
