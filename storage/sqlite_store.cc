@@ -1734,6 +1734,23 @@ class SqliteStore final : public Store {
       }
       return false;
     };
+    // The twin's event for this cell event; `ignored_note`: a repeat the twin did not apply.
+    auto append_bar_updated = [&](const std::string* ignored_note) {
+      Json p;
+      p.Add("type", "bar.updated")
+          .Add("execution_id", ex.id.value())
+          .Add("cage_version_id", ex.cage_version.value())
+          .Add("cell_seq", ev.cell_seq)
+          .Add("event", ToString(ev.kind))
+          .Add("bar_id", ev.bar.value())
+          .Add("state", ToString(state))
+          .Add("ties_done", done)
+          .Add("ties_total", total);
+      if (ev.tie) p.Add("tie_id", ev.tie->value());
+      if (ignored_note) p.Add("ignored", true).Add("note", *ignored_note);
+      if (!reason.empty()) p.Add("reason", reason);
+      return w.Append("twin", EntityOf("cage_version", ex.cage_version.value()), p.str());
+    };
     if (ev.kind == CellEventKind::kTieDone && ev.tie) {
       if (auto first = TieMadeBefore(w.c, ex.id, ev.bar, *ev.tie)) {
         // Ties k of n never exceed n and a tie counts once, however often it is reported.
@@ -1742,21 +1759,7 @@ class SqliteStore final : public Store {
                                  " was already made (cell_seq " + std::to_string(*first) +
                                  "): the repeat is stored and ignored by the twin";
         notes.emplace_back(ev.cell_seq, note);
-        Json p;
-        p.Add("type", "bar.updated")
-            .Add("execution_id", ex.id.value())
-            .Add("cage_version_id", ex.cage_version.value())
-            .Add("cell_seq", ev.cell_seq)
-            .Add("event", ToString(ev.kind))
-            .Add("bar_id", ev.bar.value())
-            .Add("state", ToString(state))
-            .Add("ties_done", done)
-            .Add("ties_total", total)
-            .Add("tie_id", ev.tie->value())
-            .Add("ignored", true)
-            .Add("note", note);
-        if (!reason.empty()) p.Add("reason", reason);
-        return w.Append("twin", EntityOf("cage_version", ex.cage_version.value()), p.str());
+        return append_bar_updated(&note);
       }
     }
     switch (ev.kind) {
@@ -1825,19 +1828,7 @@ class SqliteStore final : public Store {
         .Bind(6, ex.cage_version.value())
         .Bind(7, ev.bar.value())
         .Run();
-    Json p;
-    p.Add("type", "bar.updated")
-        .Add("execution_id", ex.id.value())
-        .Add("cage_version_id", ex.cage_version.value())
-        .Add("cell_seq", ev.cell_seq)
-        .Add("event", ToString(ev.kind))
-        .Add("bar_id", ev.bar.value())
-        .Add("state", ToString(state))
-        .Add("ties_done", done)
-        .Add("ties_total", total);
-    if (ev.tie) p.Add("tie_id", ev.tie->value());
-    if (!reason.empty()) p.Add("reason", reason);
-    return w.Append("twin", EntityOf("cage_version", ex.cage_version.value()), p.str());
+    return append_bar_updated(nullptr);
   }
 
   Result<Twin> GetTwin(CageVersionId version) override {

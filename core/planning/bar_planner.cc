@@ -830,7 +830,9 @@ bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_sc
          " (bars #" + std::to_string(tie.bar_a.value()) + " and #" + std::to_string(tie.bar_b.value()) +
          ") with its " + std::to_string(p_.tie.approach_m) + " m approach in " +
          std::to_string(p_.tie.max_samples) + " samples while " +
-         (holders.empty() ? std::string("no robot") : "robot " + holders) + " holds the bar: " +
+         (holders.empty() ? std::string("no robot holds")
+                          : gripping.size() == 1 ? "robot " + holders + " holds" : "robots " + holders + " hold") +
+         " the bar: " +
          tally.Describe();
   return false;
 }

@@ -30,13 +30,16 @@ BarPlan Plan(const PlanningScene& scene, model::RebarId bar, std::uint64_t seed,
 // A bar of rc6 that plans and verifies today: B-52, a top-layer transverse bar (order 71 of
 // 224). Most other rc6 bars do not plan yet (see docs/planner.md, "What does not plan yet");
 // the benchmark reports the success rate over the whole cage.
-model::RebarId PlannableBar(const PlanningScene& scene) {
+// The bar of `scene` labelled `label` (a failure and bar #0 when there is none).
+model::RebarId BarLabelled(const PlanningScene& scene, const std::string& label) {
   for (const model::Rebar& b : scene.cage.bars) {
-    if (b.label() == "B-52") return b.id;
+    if (b.label() == label) return b.id;
   }
-  ADD_FAILURE() << "rc6 has no bar B-52";
+  ADD_FAILURE() << scene.cage.name << " has no bar " << label;
   return model::RebarId(0);
 }
+
+model::RebarId PlannableBar(const PlanningScene& scene) { return BarLabelled(scene, "B-52"); }
 
 TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
   const PlanningScene& scene = ReferenceScene("rc6");
@@ -66,10 +69,7 @@ TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
 TEST(BarPlannerTest, Rc6BarB38NearRobot1sHomePlansAndVerifies) {
   const PlanningScene& scene = ReferenceScene("rc6");
   collision::QueryContext ctx(*scene.world);
-  const model::Rebar* bar = nullptr;
-  for (const model::Rebar& b : scene.cage.bars) {
-    if (b.label() == "B-38") bar = &b;
-  }
+  const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, "B-38"));
   ASSERT_NE(bar, nullptr);
   const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
@@ -84,10 +84,7 @@ TEST(BarPlannerTest, Rc6BarB38NearRobot1sHomePlansAndVerifies) {
 TEST(BarPlannerTest, Rc6BarB10ReleasesRobot3EarlierThanInstructedToReachATie) {
   const PlanningScene& scene = ReferenceScene("rc6");
   collision::QueryContext ctx(*scene.world);
-  const model::Rebar* bar = nullptr;
-  for (const model::Rebar& b : scene.cage.bars) {
-    if (b.label() == "B-10") bar = &b;
-  }
+  const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, "B-10"));
   ASSERT_NE(bar, nullptr);
   const model::TieInstruction* instr = nullptr;
   for (const auto& ti : scene.cage.supplementary->tie_instructions) {
