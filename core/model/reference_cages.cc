@@ -138,10 +138,11 @@ class Builder {
     return static_cast<int>(cage_.bars.size()) - 1;
   }
 
-  // Straight bar from a to b, gripped at 0.22 L and 0.78 L from above.
+  // Straight bar from a to b, gripped at `grip_fraction` L and (1 - grip_fraction) L from above
+  // (0.22 by default).
   int AddStraight(const std::string& group, double d, const Vector3d& a, const Vector3d& b,
-                  BarInfo info) {
-    info.grips = {GripSpec{0.22, {}, -kZ, false}, GripSpec{0.78, {}, -kZ, false}};
+                  BarInfo info, double grip_fraction = 0.22) {
+    info.grips = {GripSpec{grip_fraction, {}, -kZ, false}, GripSpec{1.0 - grip_fraction, {}, -kZ, false}};
     return Add(group, ShapeKind::kStraight, d, {a, b}, 0.0, std::move(info));
   }
 
@@ -805,13 +806,19 @@ Cage GenerateRc4(const Rc4Params& p) {
   const std::vector<double> y_tx = Spread(in0, W - in0, nt);
   const std::vector<double> x_ty = Spread(in0, L - in0, nt);
   for (int i = 0; i < nbx; ++i)
-    B.AddStraight("A", d0, {end, y_bx[i], z_bx}, {L - end, y_bx[i], z_bx}, BarInfo{Role::kMatX, 0, i, nbx, 0, {}});
+    B.AddStraight("A", d0, {end, y_bx[i], z_bx}, {L - end, y_bx[i], z_bx}, BarInfo{Role::kMatX, 0, i, nbx, 0, {}}, p.bottom_grip_fraction);
   for (int j = 0; j < nb; ++j)
-    B.AddStraight("A", d0, {x_by[j], end, z_by}, {x_by[j], W - end, z_by}, BarInfo{Role::kMatY, 0, j, nb, 1, {}});
+    B.AddStraight("A", d0, {x_by[j], end, z_by}, {x_by[j], W - end, z_by}, BarInfo{Role::kMatY, 0, j, nb, 1, {}}, p.bottom_grip_fraction);
+  // The top mat is gripped at 0.18 L / 0.82 L (not 0.22 / 0.78): at 0.22 L the fingers of a top
+  // y-bar came down on the chairs it rests on (B-4, B-6, B-8: finger vs chair), and on every
+  // other top x-bar only one tie lay clear of both grippers (the next one, 9 cm from the
+  // grip, cannot be reached while both robots hold the bar, and a robot may let go only after
+  // two ties). See docs/decisions.md, "Mat bars".
+  const double top_grip = p.top_grip_fraction;
   for (int j = 0; j < nt; ++j)
-    B.AddStraight("B", d1, {x_ty[j], end, z_ty}, {x_ty[j], W - end, z_ty}, BarInfo{Role::kMatY, 1, j, nt, 2, {}});
+    B.AddStraight("B", d1, {x_ty[j], end, z_ty}, {x_ty[j], W - end, z_ty}, BarInfo{Role::kMatY, 1, j, nt, 2, {}}, top_grip);
   for (int i = 0; i < nt; ++i)
-    B.AddStraight("B", d1, {end, y_tx[i], z_tx}, {L - end, y_tx[i], z_tx}, BarInfo{Role::kMatX, 1, i, nt, 3, {}});
+    B.AddStraight("B", d1, {end, y_tx[i], z_tx}, {L - end, y_tx[i], z_tx}, BarInfo{Role::kMatX, 1, i, nt, 3, {}}, top_grip);
   // U-bars: one per top-mat bar on each face; the top leg laps that bar, the bottom leg rests on
   // the bottom mat (x faces) or one U diameter higher (y faces, above the x-face legs).
   const double lap = dU / 2 + g + d1 / 2;

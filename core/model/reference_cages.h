@@ -84,6 +84,10 @@ struct Rc4Params {
   int chairs_x = 3, chairs_y = 3;
   double chair_size_m = 0.04;
   double crossing_gap_m = kDefaultCrossingGapM;
+  // Straight bars are gripped at this fraction of their length from each end (then slid clear
+  // of crossings); the top mat further out than the usual 0.22 (docs/decisions.md, "Mat bars").
+  double bottom_grip_fraction = 0.22;
+  double top_grip_fraction = 0.18;
 };
 Cage GenerateRc4(const Rc4Params& p = {});
 

@@ -146,6 +146,16 @@ class Planner {
   // separations apart, the middle one between them): robot 3's x is redrawn in the part of its
   // reach around its next grip that keeps the order, else robot 1's. False when neither has room.
   bool KeepGantryOrder(std::vector<CarryGrip>& grips, const RigidTransform& X_next);
+  // The transport search's second candidate for robot r (no random draw): the shoulder on the
+  // side it reaches from now, at the height `g_follow` (the gantry following the grip) gives
+  // it, and TransportParams::comfortable_reach of the arm's reach from the next grip's wrist
+  // centre. A carried bar is high above the cage and the fixture, where the gantry's upper
+  // limit leaves the shoulder only 0.2-0.35 m above the wrist: following the grip or a short
+  // random reach folds the arm into itself (link_1 vs link_4, base vs link_2).
+  Eigen::Vector3d ComfortableGantry(int r, const Eigen::Vector3d& g_now,
+                                    const RigidTransform& X_grip_now,
+                                    const RigidTransform& X_grip_next,
+                                    const Eigen::Vector3d& g_follow) const;
   // Both grippers back from the bar in the fixture along -tool z, from `at`; the dense path in
   // let_go_ (true) or why not.
   bool LetGo(const Waypoint& at, std::string* why);
@@ -459,23 +469,23 @@ bool Planner::PlanPlaceConfiguration() {
     }
   }
   // Phase 2 (ours): when no pair of phase 1 leaves the two separations of the gantry order
-  // between the outer robots (grips at nearly the same x: a link or U across the cage), sample
-  // the gantry uniformly in the part of its travel that does, around each grip's wrist centre.
-  auto widest = [&] {
-    double lo = 1e9, hi = -1e9;
-    for (const Cand& c : cands[0]) lo = std::min(lo, c.g.x());
-    for (const Cand& c : cands[2]) hi = std::max(hi, c.g.x());
-    return hi - lo;
-  };
-  if (widest() < 2.0 * sep) {
+  // between the outer robots (grips at nearly the same x: a link or U across the cage), or no
+  // pair of phase 1 is valid, sample the gantry uniformly in the part of its travel that
+  // keeps the order with any sample of the other robot: robot 1 at least one separation left
+  // of the middle of the two grips' wrist centres, robot 3 one right of it. (Bounded only by
+  // the other robot's extreme reach, as before, nearly every phase-2 pair of a transverse bar
+  // still broke the order: rc4 A-23, 2208 of 2208 pairs.)
+  auto phase2 = [&]() -> bool {
+    const double wc_mid = 0.5 * (WristCenterFor(cell_, 0, X_placed_ * X_BarGrip_[0]).x() +
+                                 WristCenterFor(cell_, 2, X_placed_ * X_BarGrip_[2]).x());
     for (int r : kPlacingRobots) {
       const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]);
       const double reach = cell_.opw_arm(r).params.reach_m();
       const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
       const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
       const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
-      const double x_lo = std::max(lx.lower, r == 0 ? wc.x() - reach : x_bound[2]);
-      const double x_hi = std::min(lx.upper, r == 0 ? x_bound[0] : wc.x() + reach);
+      const double x_lo = std::max({lx.lower, r == 0 ? wc.x() - reach : x_bound[2], r == 0 ? -1e9 : wc_mid + sep});
+      const double x_hi = std::min({lx.upper, r == 0 ? x_bound[0] : wc.x() + reach, r == 0 ? wc_mid - sep : 1e9});
       const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
       if (x_lo > x_hi || y_lo > y_hi) continue;
       const std::size_t had = cands[r].size();
@@ -487,6 +497,18 @@ bool Planner::PlanPlaceConfiguration() {
         try_gantry(r, g);
       }
     }
+    return true;
+  };
+  auto widest = [&] {
+    double lo = 1e9, hi = -1e9;
+    for (const Cand& c : cands[0]) lo = std::min(lo, c.g.x());
+    for (const Cand& c : cands[2]) hi = std::max(hi, c.g.x());
+    return hi - lo;
+  };
+  bool phase2_done = false;
+  if (widest() < 2.0 * sep) {
+    if (!phase2()) return false;
+    phase2_done = true;
   }
   if (cands[0].empty() || cands[2].empty()) {
     return Fail(PlanStatus::kNoPlaceConfiguration,
@@ -499,62 +521,77 @@ bool Planner::PlanPlaceConfiguration() {
     double spread;
     std::size_t i, j;
   };
-  std::vector<Pair> pairs;
-  for (std::size_t i = 0; i < cands[0].size(); ++i) {
-    for (std::size_t j = 0; j < cands[2].size(); ++j) {
-      pairs.push_back({cands[2][j].g.x() - cands[0][i].g.x(), i, j});
-    }
-  }
-  std::stable_sort(pairs.begin(), pairs.end(),
-                   [](const Pair& a, const Pair& b) { return a.spread > b.spread; });
   const BarScene both{{0, 2}, false, nullptr};
   const EdgeCheck check = MakeCheck(both);
   int valid = 0;
-  double best_spread = -1e9;
+  std::size_t num_pairs = 0;
   RejectTally pair_tally;
   std::string last_why = "every pair breaks the gantry order or collides";
-  for (const Pair& pr : pairs) {
-    if (Cancelled()) return false;
-    CellQ q = home;
-    q.segment<3>(RobotOffset(0)) = cands[0][pr.i].g;
-    q.segment<6>(RobotOffset(0) + 3) = cands[0][pr.i].arm;
-    q.segment<3>(RobotOffset(2)) = cands[2][pr.j].g;
-    q.segment<6>(RobotOffset(2) + 3) = cands[2][pr.j].arm;
-    q = Idle(q);
-    if (!cell_.IsValidState(q)) {
-      pair_tally.Count("pairs breaking the gantry order");
-      continue;
-    }
-    if (auto pair = CollidingPair(q, both, X_placed_)) {
-      pair_tally.Collision("pairs in collision", *pair);
-      continue;
-    }
-    bool ok = true;
-    for (int r : kPlacingRobots) {
-      const RigidTransform X_pre = X_placed_ * X_BarGrip_[r] * TransZ(-p_.place.retreat_m);
-      InterpolationResult res = InterpolateLinearTcp(
-          cell_, Waypoint{q, X_placed_}, {{r, q.segment<3>(RobotOffset(r)), X_pre}},
-          p_.interpolation, check);
-      stats_.ik_calls += res.ik_calls;
-      if (!res.ok()) {
-        ok = false;
-        last_why = std::string("retreat of robot ") + std::to_string(r + 1) + ": " +
-                   ToString(res.failure) + " (" + res.detail + ")";
-        pair_tally.Count(std::string("pairs whose retreat of robot ") + std::to_string(r + 1) + " fails (" + ToString(res.failure) + ")");
-        break;
+  // Evaluates the pairs of candidates i >= from[0] or j >= from[1] (the ones not evaluated yet).
+  auto evaluate = [&](std::size_t from0, std::size_t from2) -> bool {
+    std::vector<Pair> pairs;
+    for (std::size_t i = 0; i < cands[0].size(); ++i) {
+      for (std::size_t j = 0; j < cands[2].size(); ++j) {
+        if (i < from0 && j < from2) continue;
+        pairs.push_back({cands[2][j].g.x() - cands[0][i].g.x(), i, j});
       }
     }
-    if (!ok) continue;
-    // Sorted by spread: the first valid pair has the largest spread of all candidates.
-    if (pr.spread > best_spread) {
-      best_spread = pr.spread;
-      q_place_ = q;
+    num_pairs += pairs.size();
+    std::stable_sort(pairs.begin(), pairs.end(),
+                     [](const Pair& a, const Pair& b) { return a.spread > b.spread; });
+    double best_spread = -1e9;
+    for (const Pair& pr : pairs) {
+      if (Cancelled()) return false;
+      CellQ q = home;
+      q.segment<3>(RobotOffset(0)) = cands[0][pr.i].g;
+      q.segment<6>(RobotOffset(0) + 3) = cands[0][pr.i].arm;
+      q.segment<3>(RobotOffset(2)) = cands[2][pr.j].g;
+      q.segment<6>(RobotOffset(2) + 3) = cands[2][pr.j].arm;
+      q = Idle(q);
+      if (!cell_.IsValidState(q)) {
+        pair_tally.Count("pairs breaking the gantry order");
+        continue;
+      }
+      if (auto pair = CollidingPair(q, both, X_placed_)) {
+        pair_tally.Collision("pairs in collision", *pair);
+        continue;
+      }
+      bool ok = true;
+      for (int r : kPlacingRobots) {
+        const RigidTransform X_pre = X_placed_ * X_BarGrip_[r] * TransZ(-p_.place.retreat_m);
+        InterpolationResult res = InterpolateLinearTcp(
+            cell_, Waypoint{q, X_placed_}, {{r, q.segment<3>(RobotOffset(r)), X_pre}},
+            p_.interpolation, check);
+        stats_.ik_calls += res.ik_calls;
+        if (!res.ok()) {
+          ok = false;
+          last_why = std::string("retreat of robot ") + std::to_string(r + 1) + ": " +
+                     ToString(res.failure) + " (" + res.detail + ")";
+          pair_tally.Count(std::string("pairs whose retreat of robot ") + std::to_string(r + 1) + " fails (" + ToString(res.failure) + ")");
+          break;
+        }
+      }
+      if (!ok) continue;
+      // Sorted by spread: the first valid pair has the largest spread of all candidates.
+      if (pr.spread > best_spread) {
+        best_spread = pr.spread;
+        q_place_ = q;
+      }
+      if (++valid >= p_.place.valid_wanted) break;
     }
-    if (++valid >= p_.place.valid_wanted) break;
+    return true;
+  };
+  if (!evaluate(0, 0)) return false;
+  if (valid == 0 && !phase2_done) {
+    // No valid pair in phase 1 (x-bars whose grips lie two separations apart: most pairs broke
+    // the order, the rest collided on the retreat): phase 2, and the new pairs.
+    const std::size_t had0 = cands[0].size(), had2 = cands[2].size();
+    if (!phase2()) return false;
+    if (!evaluate(had0, had2)) return false;
   }
   if (valid == 0) {
     return Fail(PlanStatus::kNoPlaceConfiguration,
-                "no valid pair of placing configurations among " + std::to_string(pairs.size()) +
+                "no valid pair of placing configurations among " + std::to_string(num_pairs) +
                     ": " + pair_tally.Describe() + " (last: " + last_why + ")");
   }
   return true;
@@ -1130,6 +1167,35 @@ bool Planner::KeepGantryOrder(std::vector<CarryGrip>& grips, const RigidTransfor
   return false;
 }
 
+Eigen::Vector3d Planner::ComfortableGantry(int r, const Eigen::Vector3d& g_now,
+                                           const RigidTransform& X_grip_now,
+                                           const RigidTransform& X_grip_next,
+                                           const Eigen::Vector3d& g_follow) const {
+  const kinematics::OpwParameters& opw = cell_.opw_arm(r).params;
+  const Eigen::Vector3d z_base = cell_.X_CellBase(r, Eigen::Vector3d::Zero()).rotation().col(2);
+  auto shoulder_at = [&](const Eigen::Vector3d& g) {
+    return cell_.X_CellBase(r, g).translation() + opw.c1 * z_base;
+  };
+  const Eigen::Vector3d wc_now = WristCenterFor(cell_, r, X_grip_now);
+  const Eigen::Vector3d wc_next = WristCenterFor(cell_, r, X_grip_next);
+  // The side the arm reaches from now (robot 1 from -x, robot 3 from +x when it stands above).
+  Eigen::Vector2d side = (shoulder_at(g_now) - wc_now).head<2>();
+  if (side.norm() < 0.05) side = Eigen::Vector2d(r == 0 ? -1.0 : 1.0, 0.0);
+  side.normalize();
+  const double d = p_.transport.comfortable_reach * opw.reach_m();
+  const double v = shoulder_at(g_follow).z() - wc_next.z();
+  const double h = std::sqrt(std::max(0.0, d * d - v * v));
+  Eigen::Vector3d shoulder = wc_next;
+  shoulder.head<2>() += h * side;
+  shoulder.z() += v;
+  Eigen::Vector3d g = cell_.GantryForBaseOrigin(r, shoulder - opw.c1 * z_base);
+  for (int i = 0; i < 3; ++i) {
+    const auto& l = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + i)];
+    g[i] = std::clamp(g[i], l.lower, l.upper);
+  }
+  return g;
+}
+
 bool Planner::PlanTransport() {
   // §5.4: depth-first search along the rebar path with mode-3 interpolation between waypoints,
   // a fixed number of gantry samples per waypoint, backtracking.
@@ -1165,7 +1231,10 @@ bool Planner::PlanTransport() {
     deepest = std::max(deepest, k);
     const Waypoint w = path.back();
     const RigidTransform& X_next = X[static_cast<std::size_t>(k) + 1];
-    for (int c = 0; c <= p_.transport.samples_per_waypoint; ++c) {
+    // Candidates: 0 follows the grips, 1 the arms at a comfortable reach, then random samples.
+    const int reach_candidate = p_.transport.comfortable_reach > 0.0 ? 1 : -1;
+    const int num_candidates = p_.transport.samples_per_waypoint + (reach_candidate > 0 ? 1 : 0);
+    for (int c = 0; c <= num_candidates; ++c) {
       std::vector<CarryGrip> grips;
       bool sampled = true;
       for (int r : kPlacingRobots) {
@@ -1173,7 +1242,7 @@ bool Planner::PlanTransport() {
         const RigidTransform X_grip_now = w.X_CellBar * X_BarGrip_[r];
         const RigidTransform X_grip_next = X_next * X_BarGrip_[r];
         Eigen::Vector3d g;
-        if (c == 0) {
+        if (c == 0 || c == reach_candidate) {
           // First candidate: the gantry follows the grip's translation (arm unchanged for a
           // pure translation of the bar).
           g = w.q.segment<3>(o) + (X_grip_next.translation() - X_grip_now.translation());
@@ -1181,6 +1250,7 @@ bool Planner::PlanTransport() {
             const auto& l = cell_.joint_limits()[static_cast<std::size_t>(o + i)];
             g[i] = std::clamp(g[i], l.lower, l.upper);  // at a limit the arm takes over
           }
+          if (c == reach_candidate) g = ComfortableGantry(r, w.q.segment<3>(o), X_grip_now, X_grip_next, g);
         } else {
           ++stats_.samples;
           const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_grip_next);

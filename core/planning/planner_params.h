@@ -64,6 +64,10 @@ struct TransportParams {
   int max_expansions = 600;        // depth-first search nodes in all
   std::int64_t max_collision_checks = 400000;  // collision states the search may examine
   double grasp_approach_m = 0.06;  // pre-grasp above the grips at the fixture
+  // After following the grips, each waypoint tries the arms at this fraction of their reach
+  // from the next grip (the shoulder on the side it reaches from; 0 turns the candidate off).
+  // See docs/decisions.md, "Mat bars".
+  double comfortable_reach = 0.75;
 };
 
 // Everything the one-bar planner needs.

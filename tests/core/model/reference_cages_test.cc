@@ -307,12 +307,13 @@ TEST(ReferenceCagesTest, SupplementaryDataIsConsistent) {
       const Eigen::Matrix3d R = X_CageGrip.rotation();
       EXPECT_LE((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
       EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
-      // Straight bars: gripped from above at 0.22 L / 0.78 L, slid along the bar by at most
-      // 80 mm to keep the fingers 35 mm from every crossing.
+      // Straight bars: gripped from above at 0.22 L / 0.78 L (rc4's top mat 0.18 L / 0.82 L),
+      // slid along the bar by at most 80 mm to keep the fingers 35 mm from every crossing.
       if (bar->shape == ShapeKind::kStraight) {
         EXPECT_NEAR(R.col(2).z(), -1.0, 1e-9) << what << " " << bar->mark;
         const double along = (X_CageGrip.translation() - c.points.front()).norm();
-        EXPECT_LE(std::abs((g.robot == 0 ? 0.22 : 0.78) * c.length() - along), 0.08 + 1e-9)
+        const double f = what == "rc4" && bar->group == "B" ? 0.18 : 0.22;
+        EXPECT_LE(std::abs((g.robot == 0 ? f : 1.0 - f) * c.length() - along), 0.08 + 1e-9)
             << what << " " << bar->mark;
         for (const Crossing& x : crossings) {
           if (x.bar_a == g.bar || x.bar_b == g.bar) {
@@ -534,6 +535,34 @@ TEST(ReferenceCagesTest, UBarTiesAreOnTheTopLeg) {
     }
     EXPECT_GE(u_ties, 2 * static_cast<int>(z_range.size())) << name;
   }
+}
+
+// rc4's top mat rests on chairs: a gripper's fingers (20 mm wide along the bar, reaching 15 mm
+// below its centreline) must not come down on one. At 0.22 L they did on B-4, B-6 and B-8
+// ("robot 1 finger_left vs support chair-1"); now every grip of a bar that rests on a chair is
+// at least 40 mm along the bar from the chair's edge.
+TEST(ReferenceCagesTest, Rc4TopMatGripsAreClearOfTheChairs) {
+  const Cage& cage = Get({"rc4", ""});
+  int checked = 0;
+  for (const GripPoint& g : cage.supplementary->grips) {
+    const Rebar* bar = cage.FindBar(g.bar);
+    ASSERT_NE(bar, nullptr);
+    const Vector3d p = (bar->X_CageRebar * g.X_RebarGrip).translation();
+    for (const Support& s : cage.supports) {
+      const Vector3d c = s.X_CageSupport.translation();
+      const double top = c.z() + 0.5 * s.size_m.z();
+      if (std::abs(p.z() - 0.5 * bar->diameter_m - top) > 0.003) continue;  // not resting on it
+      const Vector3d d = (p - c).cwiseAbs();
+      // Along the bar (x or y): the gap between the fingers' 10 mm half-width and the chair.
+      const Vector3d axis = bar->X_CageRebar.rotation().col(0).cwiseAbs();
+      const double along = axis.x() > 0.5 ? d.x() - 0.5 * s.size_m.x() : d.y() - 0.5 * s.size_m.y();
+      const double across = axis.x() > 0.5 ? d.y() - 0.5 * s.size_m.y() : d.x() - 0.5 * s.size_m.x();
+      if (across > 0.02) continue;  // a chair under another bar
+      ++checked;
+      EXPECT_GE(along - 0.010, 0.040) << bar->mark << " grip of robot " << g.robot + 1 << " over " << s.name;
+    }
+  }
+  EXPECT_GE(checked, 6) << "the bars carried by chairs were not found";
 }
 
 }  // namespace

@@ -194,14 +194,36 @@ TEST(PathReuseTest, ATwinWhoseOffsetPlanWouldCollideIsPlannedInstead) {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& p : pts) centroid += p;
   centroid /= static_cast<double>(pts.size());
-  double top = -1e9;
+  // Over the cage (inside its footprint in x and y), where the centroid is highest: the
+  // middle one of the waypoints at that height.
+  const geometry::RigidTransform& X_CellCage = base.world->X_CellCage();
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (const model::Rebar& b : base.cage.bars) {
+    for (const auto& p : b.SampledCenterline_Cage().points) {
+      const Eigen::Vector3d q = X_CellCage * p;
+      lo = lo.cwiseMin(q.head<2>());
+      hi = hi.cwiseMax(q.head<2>());
+    }
+  }
+  std::vector<Eigen::Vector3d> over;
   for (const Segment& s : first.bars[0].plan.segments) {
     if (s.kind != SegmentKind::kTransport) continue;
-    for (const Waypoint& w : s.waypoints) top = std::max(top, (w.X_CellBar * centroid).z());
+    for (const Waypoint& w : s.waypoints) {
+      const Eigen::Vector3d p = w.X_CellBar * centroid;
+      if ((p.head<2>().array() >= lo.array()).all() && (p.head<2>().array() <= hi.array()).all()) {
+        over.push_back(p);
+      }
+    }
     break;
   }
-  ASSERT_GT(top, -1e8);
-  const geometry::RigidTransform& X_CellCage = base.world->X_CellCage();
+  ASSERT_FALSE(over.empty());
+  double top = -1e9;
+  for (const auto& p : over) top = std::max(top, p.z());
+  std::vector<Eigen::Vector3d> at_top;
+  for (const auto& p : over) {
+    if (p.z() > top - 1e-3) at_top.push_back(p);
+  }
+  const Eigen::Vector3d p_top = at_top[at_top.size() / 2];
   auto centre_cell = [&](model::RebarId id) {
     const model::Rebar& b = *base.cage.FindBar(id);
     Eigen::Vector3d m = Eigen::Vector3d::Zero();
@@ -210,8 +232,10 @@ TEST(PathReuseTest, ATwinWhoseOffsetPlanWouldCollideIsPlannedInstead) {
     return Eigen::Vector3d(X_CellCage * (m / static_cast<double>(c.size())));
   };
   const Eigen::Vector3d c5 = centre_cell(b1), c7 = centre_cell(b2);
-  // An upright φ10 bar, 0.2 m long, 30 % of the way from B-1 to B-2, centred at the height the
-  // carried bar's centroid passes.
+  // An upright φ10 bar, 0.2 m long, where B-1's offset plan carries B-2's centroid over the
+  // cage at its highest (B-1's point shifted by the twins' offset). (It stood 30 % of the way
+  // from B-1 to B-2 at that height, which the offset plan missed once B-1's placing robots
+  // stood elsewhere.)
   model::Cage cage = base.cage;
   model::Rebar obstacle;
   std::int64_t max_id = 0;
@@ -223,8 +247,7 @@ TEST(PathReuseTest, ATwinWhoseOffsetPlanWouldCollideIsPlannedInstead) {
   obstacle.diameter_m = 0.010;
   obstacle.centerline_Rebar.vertices = {Eigen::Vector3d(-0.1, 0, 0), Eigen::Vector3d(0.1, 0, 0)};
   obstacle.centerline_Rebar.bend_radius_m = {0.0, 0.0};
-  Eigen::Vector3d p_Cell = c5 + 0.3 * (c7 - c5);
-  p_Cell.z() = top;
+  const Eigen::Vector3d p_Cell = p_top + (c7 - c5);
   obstacle.X_CageRebar = X_CellCage.inverse() * geometry::RigidTransform(geometry::RotY(-M_PI / 2), p_Cell);
   cage.bars.push_back(obstacle);
   auto& order = cage.supplementary->installation_order;
