@@ -823,11 +823,14 @@ Cage GenerateRc4(const Rc4Params& p) {
   // reach back past the other. A web on a y face is gripped from outside the face.
   auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& grip_z) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
-    // Both grips on the web, a quarter of the web from its middle, tool axis `grip_z`: the legs
-    // lie a clear gap beside the bars they close and under the crossing layer, so no parallel
-    // jaw fits around them.
-    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), grip_z, false},
-                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), grip_z, false}};
+    // Both grips on the web, 0.35 of the web from its middle (clear of the bends and of the
+    // bars at the web's ends), tool axis `grip_z`: the legs lie a clear gap beside the bars they
+    // close and under the crossing layer, so no parallel jaw fits around them. Robot 1 takes
+    // the upper grip. Both wrists sit over the same point of the web, one above the other:
+    // at a quarter of the web (0.2 m apart) the two forearms (0.087 m capsules) touched while
+    // the pair carried the bar, at 0.7 of it (0.29 m) they keep clear.
+    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.35 * (wt - wb), grip_z, false},
+                GripSpec{-1, 0.5 * (wb + wt) - 0.35 * (wt - wb), grip_z, false}};
     B.Add("C", ShapeKind::kU, dU, UBar(wb, wt, leg), rU, bi);
   };
   const double leg_len = p.u_leg_m - dU / 2;

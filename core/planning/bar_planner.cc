@@ -301,9 +301,13 @@ bool Planner::Setup() {
   for (const auto& pt : points_Bar_) lever_ = std::max(lever_, pt.norm());
   lever_ += 0.5 * rebar_->diameter_m;
 
-  std::vector<Eigen::Vector3d> grip_z;
-  for (int r : kPlacingRobots) grip_z.push_back(X_BarGrip_[r].rotation().col(2));
-  X_fixture_ = FixturePose(cell_.description().fixture.X_CellFixture, X_placed_, points_Bar_, grip_z);
+  std::vector<Eigen::Vector3d> grip_z, grip_p;
+  for (int r : kPlacingRobots) {
+    grip_z.push_back(X_BarGrip_[r].rotation().col(2));
+    grip_p.push_back(X_BarGrip_[r].translation());
+  }
+  X_fixture_ = FixturePose(cell_.description().fixture.X_CellFixture, X_placed_, points_Bar_, grip_z,
+                           grip_p);
 
   // The rebar path (§5.1) against the cage as it stands.
   RebarPathTask rt;
@@ -476,6 +480,33 @@ bool Planner::PlanPlaceConfiguration() {
       const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
       const double x_lo = std::max(lx.lower, r == 0 ? wc.x() - reach : x_bound[2]);
       const double x_hi = std::min(lx.upper, r == 0 ? x_bound[0] : wc.x() + reach);
+      const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
+      if (x_lo > x_hi || y_lo > y_hi) continue;
+      const std::size_t had = cands[r].size();
+      for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size() - had) < wanted; ++s) {
+        if (Cancelled()) return false;
+        ++stats_.samples;
+        const Eigen::Vector3d g(rng_.Uniform(x_lo, x_hi), rng_.Uniform(y_lo, y_hi),
+                                rng_.Uniform(lz.lower, lz.upper));
+        try_gantry(r, g);
+      }
+    }
+  }
+  // Phase 3 (ours): grips at the same x (a U-bar's vertical web) can leave phases 1 and 2
+  // with candidates of both robots but not one pair two separations apart (each arm takes the
+  // easy reach close above its wrist centre). Split the rails at the middle of the two wrist
+  // centres and sample each robot only on its side, one separation from the split.
+  if (!cands[0].empty() && !cands[2].empty() && widest() < 2.0 * sep) {
+    const double split = 0.5 * (WristCenterFor(cell_, 0, X_placed_ * X_BarGrip_[0]).x() +
+                                WristCenterFor(cell_, 2, X_placed_ * X_BarGrip_[2]).x());
+    for (int r : kPlacingRobots) {
+      const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]);
+      const double reach = cell_.opw_arm(r).params.reach_m();
+      const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
+      const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
+      const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
+      const double x_lo = std::max(lx.lower, r == 0 ? wc.x() - reach : split + sep);
+      const double x_hi = std::min(lx.upper, r == 0 ? split - sep : wc.x() + reach);
       const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
       if (x_lo > x_hi || y_lo > y_hi) continue;
       const std::size_t had = cands[r].size();

@@ -27,6 +27,9 @@ struct RebarPathParams {
   double min_step_m = 0.001;            // each push step clamped to [1 mm, 2.5 mm]
   double max_step_m = 0.0025;
   int max_push_steps = 200;             // budget of the potential-field phase
+  // The push also ends when the smallest neighbour distance has not grown for this many steps
+  // (back at the pose where it was largest); 0: only the stop rule and the budget end it.
+  int push_stall_steps = 10;
   // Stop rule (docs/decisions.md): push until every neighbour is at least influence_distance_m
   // away (where the potential vanishes).
   double lift_step_m = 0.01;            // lift waypoints every 10 mm (each one checked)

@@ -124,6 +124,13 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
 
   // 1. Potential field (seed §5.1, eqs. 1-2). Stop rule: every neighbour >= influence distance.
   RigidTransform X = task.X_CellBar_placed;
+  // Stall rule (docs/decisions.md, "U-bars"): a bar held between neighbours on opposite sides
+  // (a U-leg lapping one bar under a crossing layer) is pushed back and forth without ever
+  // getting every neighbour influence_distance_m away. When the smallest neighbour distance has
+  // not grown for push_stall_steps steps, the push ends at the pose where it was largest.
+  double best_min = -std::numeric_limits<double>::infinity();
+  std::size_t best_size = out.X_CellBar.size();
+  int since_best = 0;
   for (int k = 0; k < params.max_push_steps; ++k) {
     if (stop.stop_requested()) {
       out.status = PlanStatus::kCancelled;
@@ -136,6 +143,18 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
       return n.distance_m >= params.influence_distance_m;
     });
     if (near.empty()) break;
+    double min_d = std::numeric_limits<double>::infinity();
+    for (const NeighbourDistance& n : near) min_d = std::min(min_d, n.distance_m);
+    if (min_d > best_min + 1e-6) {
+      best_min = min_d;
+      best_size = out.X_CellBar.size();
+      since_best = 0;
+    } else if (params.push_stall_steps > 0 && ++since_best >= params.push_stall_steps) {
+      out.X_CellBar.resize(best_size);
+      out.phase.resize(best_size);
+      X = out.X_CellBar.back();
+      break;
+    }
     const RigidTransform Xn = Translated(X, ClampStep(PotentialPush(near, params), params));
     if (b.Check(Xn)) break;  // pushing further would hit something: let the lift decide
     X = Xn;
@@ -277,7 +296,8 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
 RigidTransform FixturePose(const RigidTransform& X_CellFixture,
                            const RigidTransform& X_CellBar_placed,
                            const std::vector<Eigen::Vector3d>& points_Bar,
-                           const std::vector<Eigen::Vector3d>& grip_z_Bar) {
+                           const std::vector<Eigen::Vector3d>& grip_z_Bar,
+                           const std::vector<Eigen::Vector3d>& grip_p_Bar) {
   // Principal axes of the centreline points (bar frame).
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : points_Bar) mean += p;
@@ -306,6 +326,7 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
 
   const Eigen::Matrix3d& R_CellFix = X_CellFixture.rotation();
   double best_score = -1e9, best_turn = 1e9;
+  bool best_ordered = false;
   Eigen::Matrix3d best = R_CellFix * R_PBar;
   for (int flip = 0; flip < 2; ++flip) {
     for (int k = 0; k < 4; ++k) {
@@ -314,7 +335,15 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
       const Eigen::Matrix3d R = R_CellFix * R_FixP * R_PBar;
       const double score = gz.norm() > 1e-12 ? -(R * gz.normalized()).z() : 0.0;
       const double turn = geometry::RotationAngle(X_CellBar_placed.rotation(), R);
-      if (score > best_score + 1e-6 || (std::abs(score - best_score) <= 1e-6 && turn < best_turn)) {
+      // Robot 1 stands left of robot 3 on the shared rails: its grip must not lie right of
+      // robot 3's in the fixture (the arms would cross while the bar turns into it).
+      const bool ordered =
+          grip_p_Bar.size() < 2 || (R * (grip_p_Bar[1] - grip_p_Bar[0])).x() >= -1e-3;
+      const bool better =
+          ordered != best_ordered ? ordered
+          : score > best_score + 1e-6 || (std::abs(score - best_score) <= 1e-6 && turn < best_turn);
+      if (better) {
+        best_ordered = ordered;
         best_score = score;
         best_turn = turn;
         best = R;

@@ -95,10 +95,14 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
 // any) horizontal or vertical, whichever of the 8 axis-aligned candidates points the mean grip
 // z axis (`grip_z_Bar`) most nearly down and, among equals, turns least from X_CellBar_placed;
 // the centre of its bounding box over the fixture origin in x and y, its lowest centreline point
-// at the fixture origin's height.
+// at the fixture origin's height. With `grip_p_Bar` (robot 1's grip, then robot 3's, bar frame)
+// only candidates that keep robot 1's grip left of robot 3's (cell x, within 1 mm) compete, if
+// any does: the placing robots cannot pass each other on the rails (a U-bar gripped on its
+// vertical web otherwise turned into the fixture with the grips swapped and the arms crossing).
 geometry::RigidTransform FixturePose(const geometry::RigidTransform& X_CellFixture,
                                      const geometry::RigidTransform& X_CellBar_placed,
                                      const std::vector<Eigen::Vector3d>& points_Bar,
-                                     const std::vector<Eigen::Vector3d>& grip_z_Bar);
+                                     const std::vector<Eigen::Vector3d>& grip_z_Bar,
+                                     const std::vector<Eigen::Vector3d>& grip_p_Bar = {});
 
 }  // namespace rebarcell::planning

@@ -2,6 +2,7 @@
 // itself catches planted faults; plans are byte-identical across threads.
 #include "core/planning/bar_planner.h"
 
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -135,6 +136,33 @@ TEST(BarPlannerTest, Rc6BarB10ReleasesRobot3EarlierThanInstructedToReachATie) {
   const Verdict v3 = VerifyBarPlan(*scene.cell, *scene.world, ctx, early, plan);
   EXPECT_FALSE(v3.ok);
   EXPECT_NE(DescribeVerdict(v3).find("still holds the bar"), std::string::npos) << DescribeVerdict(v3);
+}
+
+// rc4's edge U-bars are gripped on their vertical web, robot 1 above robot 3 over the same
+// point (docs/decisions.md, "U-bars"). C-25 (y = 0 face) turned into the fixture with the grips
+// swapped (the arms crossed: "robot 1 link_4 vs robot 3 link_4") and found no pair of placing
+// configurations two separations apart; C-11 (x = 0 face) crossed its arms the same way. Both
+// now plan and verify.
+TEST(BarPlannerTest, Rc4UBarsC11AndC25PlanAndVerify) {
+  const PlanningScene& scene = ReferenceScene("rc4");
+  collision::QueryContext ctx(*scene.world);
+  for (const char* label : {"C-11", "C-25"}) {
+    const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, label));
+    ASSERT_NE(bar, nullptr);
+    ASSERT_EQ(bar->shape, model::ShapeKind::kU);
+    const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
+    ASSERT_TRUE(plan.ok()) << label << ": " << plan.message;
+    const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+    EXPECT_TRUE(v.ok) << label << ": " << DescribeVerdict(v);
+    // Every tie of the bar is made.
+    std::set<std::int64_t> made;
+    for (const Segment& s : plan.segments) {
+      if (s.kind == SegmentKind::kTie && s.tie_contact && s.tie) made.insert(s.tie->value());
+    }
+    const BarTaskResult task = MakeBarTask(scene.cage, bar->id);
+    EXPECT_FALSE(task.task.ties.empty()) << label;
+    EXPECT_EQ(made.size(), task.task.ties.size()) << label;
+  }
 }
 
 TEST(BarPlannerTest, SameSeedGivesByteIdenticalPlanOnOtherThreads) {

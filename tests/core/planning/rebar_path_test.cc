@@ -202,5 +202,56 @@ TEST(RebarPathTest, FixturePoseLaysTheBarAlongTheFixtureWithGripsDown) {
   EXPECT_NEAR(mid.z(), 0.95, 1e-12);
 }
 
+// A bar held between two parallel bars 6 mm above and below it (a U-leg lapping one bar under a
+// crossing layer): the two pushes cancel, the bar is pushed 1 mm up and back down for ever and
+// never gets 10 mm from both. The stall rule ends the push where the smallest distance was
+// largest (here the start), instead of adding 200 waypoints of dithering that the transport
+// search must carry the bar through; the bar is then threaded out along its axis.
+TEST(RebarPathTest, PushBetweenTwoBarsStopsWhenItStalls) {
+  Scene sc;
+  sc.others.push_back({Eigen::Vector3d(0.8, 1.0, 0.516), Eigen::Vector3d(2.2, 1.0, 0.516), kR, 51});
+  sc.others.push_back({Eigen::Vector3d(0.8, 1.0, 0.484), Eigen::Vector3d(2.2, 1.0, 0.484), kR, 52});
+  const RebarPathTask t = Task();
+  auto pushes = [](const RebarPath& p) {
+    return std::count(p.phase.begin(), p.phase.end(), RebarPhase::kPush);
+  };
+  RebarPathParams params;
+  ASSERT_GT(params.push_stall_steps, 0);
+  const RebarPath path = PlanRebarPath(sc.Make(), t, params, {});
+  ASSERT_EQ(path.status, PlanStatus::kSuccess) << path.message;
+  EXPECT_EQ(pushes(path), 1) << "only the placed pose: no push step made the bar freer";
+  EXPECT_TRUE(path.X_CellBar[1].translation().isApprox(t.X_CellBar_placed.translation(), 0.011))
+      << "the thread starts next to where the bar lies";
+  EXPECT_NE(std::find(path.phase.begin(), path.phase.end(), RebarPhase::kThread), path.phase.end());
+  // Without the stall rule the same scene spends the whole push budget dithering.
+  params.push_stall_steps = 0;
+  const RebarPath dither = PlanRebarPath(sc.Make(), t, params, {});
+  EXPECT_GT(pushes(dither), params.max_push_steps / 2);
+}
+
+// A U-bar standing in the cell's yz plane (web vertical, legs along +y), gripped on its web
+// from outside, robot 1 on the upper grip. The fixture lays the web along x; of the candidates
+// that point the grips down, only those keeping robot 1's grip left of robot 3's are usable
+// (the robots cannot pass each other on the rails). Swapping which grip robot 1 holds swaps
+// the pose.
+TEST(RebarPathTest, FixturePoseKeepsRobot1sGripLeftOfRobot3s) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0));    // bottom leg
+  for (int i = 0; i <= 41; ++i) pts.push_back(Eigen::Vector3d(0, 0, 0.01 * i));    // web
+  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0.41)); // top leg
+  const RigidTransform X_placed(Eigen::Vector3d(2.1, 1.0, 0.5));
+  const RigidTransform X_fix(Eigen::Vector3d(2.8, 3.05, 0.95));
+  const std::vector<Eigen::Vector3d> grip_z = {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY()};
+  const Eigen::Vector3d upper(0, 0, 0.35), lower(0, 0, 0.06);
+  for (const bool robot1_upper : {true, false}) {
+    const std::vector<Eigen::Vector3d> grips =
+        robot1_upper ? std::vector<Eigen::Vector3d>{upper, lower} : std::vector<Eigen::Vector3d>{lower, upper};
+    const RigidTransform X = FixturePose(X_fix, X_placed, pts, grip_z, grips);
+    EXPECT_LT((X * grips[0]).x(), (X * grips[1]).x()) << "robot 1 upper: " << robot1_upper;
+    EXPECT_NEAR((X.rotation() * Eigen::Vector3d::UnitY()).z(), -1.0, 1e-9) << "grips down";
+    EXPECT_NEAR(std::abs((X.rotation() * Eigen::Vector3d::UnitZ()).x()), 1.0, 1e-9) << "web along x";
+  }
+}
+
 }  // namespace
 }  // namespace rebarcell::planning
