@@ -1031,11 +1031,11 @@ Cage GenerateRc6(const Rc6Params& p) {
   // reach back past the other. A web on a y face is gripped from outside the face.
   auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& grip_z) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
-    // Both grips on the web, a quarter of the web from its middle, tool axis `grip_z`: the legs
-    // lie a clear gap beside the bars they close and under the crossing layer, so no parallel
-    // jaw fits around them.
-    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.25 * (wt - wb), grip_z, false},
-                GripSpec{-1, 0.5 * (wb + wt) - 0.25 * (wt - wb), grip_z, false}};
+    // Both grips on the web, 0.35 of the web from its middle (as rc4), tool axis `grip_z`: the
+    // legs lie a clear gap beside the bars they close and under the crossing layer, so no
+    // parallel jaw fits around them.
+    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.35 * (wt - wb), grip_z, false},
+                GripSpec{-1, 0.5 * (wb + wt) - 0.35 * (wt - wb), grip_z, false}};
     B.Add("C", ShapeKind::kU, dC, UBar(wb, wt, leg), rC, bi);
   };
   {

@@ -307,7 +307,7 @@ bool Planner::Setup() {
     grip_p.push_back(X_BarGrip_[r].translation());
   }
   X_fixture_ = FixturePose(cell_.description().fixture.X_CellFixture, X_placed_, points_Bar_, grip_z,
-                           grip_p);
+                           grip_p, /*grips_low_first=*/rebar_->shape == model::ShapeKind::kU);
 
   // The rebar path (§5.1) against the cage as it stands.
   RebarPathTask rt;

@@ -297,7 +297,8 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
                            const RigidTransform& X_CellBar_placed,
                            const std::vector<Eigen::Vector3d>& points_Bar,
                            const std::vector<Eigen::Vector3d>& grip_z_Bar,
-                           const std::vector<Eigen::Vector3d>& grip_p_Bar) {
+                           const std::vector<Eigen::Vector3d>& grip_p_Bar,
+                           bool grips_low_first) {
   // Principal axes of the centreline points (bar frame).
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : points_Bar) mean += p;
@@ -325,8 +326,16 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
   const Eigen::Matrix3d R_PBar = R_BarP.transpose();
 
   const Eigen::Matrix3d& R_CellFix = X_CellFixture.rotation();
-  double best_score = -1e9, best_turn = 1e9;
+  double best_score = -1e9, best_turn = 1e9, best_height = 1e9;
   bool best_ordered = false;
+  // Height of the highest grip above the bar's lowest point (the fixture's height) for R.
+  auto grip_height = [&](const Eigen::Matrix3d& R) {
+    if (!grips_low_first || grip_p_Bar.empty()) return 0.0;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const auto& p : points_Bar) lo = std::min(lo, (R * p).z());
+    for (const auto& g : grip_p_Bar) hi = std::max(hi, (R * g).z());
+    return std::round((hi - lo) / 0.01) * 0.01;  // compared in whole centimetres
+  };
   Eigen::Matrix3d best = R_CellFix * R_PBar;
   for (int flip = 0; flip < 2; ++flip) {
     for (int k = 0; k < 4; ++k) {
@@ -339,11 +348,14 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
       // robot 3's in the fixture (the arms would cross while the bar turns into it).
       const bool ordered =
           grip_p_Bar.size() < 2 || (R * (grip_p_Bar[1] - grip_p_Bar[0])).x() >= -1e-3;
+      const double height = grip_height(R);
       const bool better =
           ordered != best_ordered ? ordered
+          : std::abs(height - best_height) > 1e-9 ? height < best_height
           : score > best_score + 1e-6 || (std::abs(score - best_score) <= 1e-6 && turn < best_turn);
       if (better) {
         best_ordered = ordered;
+        best_height = height;
         best_score = score;
         best_turn = turn;
         best = R;

@@ -99,10 +99,15 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
 // only candidates that keep robot 1's grip left of robot 3's (cell x, within 1 mm) compete, if
 // any does: the placing robots cannot pass each other on the rails (a U-bar gripped on its
 // vertical web otherwise turned into the fixture with the grips swapped and the arms crossing).
+// `grips_low_first` (U-bars): among those, the candidates whose highest grip lies lowest above
+// the fixture (whole centimetres) come before the grip direction: a U gripped on its web with
+// the tool in its plane would otherwise hang legs down, its grips 0.3 m above the fixture,
+// above the shoulders of the hanging arms; it lies flat instead, gripped from the side.
 geometry::RigidTransform FixturePose(const geometry::RigidTransform& X_CellFixture,
                                      const geometry::RigidTransform& X_CellBar_placed,
                                      const std::vector<Eigen::Vector3d>& points_Bar,
                                      const std::vector<Eigen::Vector3d>& grip_z_Bar,
-                                     const std::vector<Eigen::Vector3d>& grip_p_Bar = {});
+                                     const std::vector<Eigen::Vector3d>& grip_p_Bar = {},
+                                     bool grips_low_first = false);
 
 }  // namespace rebarcell::planning

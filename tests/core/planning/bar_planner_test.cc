@@ -141,12 +141,13 @@ TEST(BarPlannerTest, Rc6BarB10ReleasesRobot3EarlierThanInstructedToReachATie) {
 // rc4's edge U-bars are gripped on their vertical web, robot 1 above robot 3 over the same
 // point (docs/decisions.md, "U-bars"). C-25 (y = 0 face) turned into the fixture with the grips
 // swapped (the arms crossed: "robot 1 link_4 vs robot 3 link_4") and found no pair of placing
-// configurations two separations apart; C-11 (x = 0 face) crossed its arms the same way. Both
+// configurations two separations apart; C-11 (x = 0 face) crossed its arms the same way; C-30
+// hung legs down in the fixture, its grips out of reach above the arms' shoulders. All three
 // now plan and verify.
-TEST(BarPlannerTest, Rc4UBarsC11AndC25PlanAndVerify) {
+TEST(BarPlannerTest, Rc4UBarsC11C25C30PlanAndVerify) {
   const PlanningScene& scene = ReferenceScene("rc4");
   collision::QueryContext ctx(*scene.world);
-  for (const char* label : {"C-11", "C-25"}) {
+  for (const char* label : {"C-11", "C-25", "C-30"}) {
     const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, label));
     ASSERT_NE(bar, nullptr);
     ASSERT_EQ(bar->shape, model::ShapeKind::kU);

@@ -253,5 +253,25 @@ TEST(RebarPathTest, FixturePoseKeepsRobot1sGripLeftOfRobot3s) {
   }
 }
 
+// The same U with grips_low_first (what the planner asks for U-bars): instead of hanging legs
+// down with the grips 0.3 m above the fixture (above the shoulders of the hanging arms), the U
+// lies flat on the fixture, gripped from the side at the fixture's height, robot 1 still left.
+TEST(RebarPathTest, FixturePoseLaysAUFlatWhenTheGripsComeFirst) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0));
+  for (int i = 0; i <= 41; ++i) pts.push_back(Eigen::Vector3d(0, 0, 0.01 * i));
+  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0.41));
+  const RigidTransform X_placed(Eigen::Vector3d(2.1, 1.0, 0.5));
+  const RigidTransform X_fix(Eigen::Vector3d(2.8, 3.05, 0.95));
+  const std::vector<Eigen::Vector3d> grip_z = {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY()};
+  const std::vector<Eigen::Vector3d> grips = {Eigen::Vector3d(0, 0, 0.35), Eigen::Vector3d(0, 0, 0.06)};
+  const RigidTransform hanging = FixturePose(X_fix, X_placed, pts, grip_z, grips);
+  EXPECT_GT((hanging * grips[0]).z(), 0.95 + 0.25) << "legs down: the web 0.3 m up";
+  const RigidTransform flat = FixturePose(X_fix, X_placed, pts, grip_z, grips, /*grips_low_first=*/true);
+  for (const auto& g : grips) EXPECT_NEAR((flat * g).z(), 0.95, 1e-9);
+  EXPECT_NEAR((flat.rotation() * Eigen::Vector3d::UnitX()).z(), 1.0, 1e-9) << "plane horizontal";
+  EXPECT_LT((flat * grips[0]).x(), (flat * grips[1]).x());
+}
+
 }  // namespace
 }  // namespace rebarcell::planning
