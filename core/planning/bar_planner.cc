@@ -306,8 +306,12 @@ bool Planner::Setup() {
     grip_z.push_back(X_BarGrip_[r].rotation().col(2));
     grip_p.push_back(X_BarGrip_[r].translation());
   }
+  // U-bars only (docs/decisions.md, "U-bars"): the grip order and the low grips. The order
+  // would also turn rc1's odd stirrups and rc5's D bars differently in the fixture; that is
+  // left to whoever plans those.
+  const bool u_bar = rebar_->shape == model::ShapeKind::kU;
   X_fixture_ = FixturePose(cell_.description().fixture.X_CellFixture, X_placed_, points_Bar_, grip_z,
-                           grip_p, /*grips_low_first=*/rebar_->shape == model::ShapeKind::kU);
+                           u_bar ? grip_p : std::vector<Eigen::Vector3d>{}, /*grips_low_first=*/u_bar);
 
   // The rebar path (§5.1) against the cage as it stands.
   RebarPathTask rt;
