@@ -1208,7 +1208,7 @@ Eigen::Vector3d Planner::ComfortableGantry(int r, const Eigen::Vector3d& g_now,
                                            const Eigen::Vector3d& g_follow) const {
   const kinematics::OpwParameters& opw = cell_.opw_arm(r).params;
   const Eigen::Vector3d z_base = cell_.X_CellBase(r, Eigen::Vector3d::Zero()).rotation().col(2);
-  auto shoulder_at = [&](const Eigen::Vector3d& g) {
+  auto shoulder_at = [&](const Eigen::Vector3d& g) -> Eigen::Vector3d {
     return cell_.X_CellBase(r, g).translation() + opw.c1 * z_base;
   };
   const Eigen::Vector3d wc_now = WristCenterFor(cell_, r, X_grip_now);
