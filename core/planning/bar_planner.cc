@@ -483,6 +483,8 @@ bool Planner::PlanPlaceConfiguration() {
   // of the middle of the two grips' wrist centres, robot 3 one right of it. (Bounded only by
   // the other robot's extreme reach, as before, nearly every phase-2 pair of a transverse bar
   // still broke the order: rc4 A-23, 2208 of 2208 pairs.)
+  // Straight bars only: U-bars have their own phase 3 below (docs/decisions.md, "U-bars").
+  const bool confine = rebar_->shape == model::ShapeKind::kStraight;
   auto phase2 = [&]() -> bool {
     const double wc_mid = 0.5 * (WristCenterFor(cell_, 0, X_placed_ * X_BarGrip_[0]).x() +
                                  WristCenterFor(cell_, 2, X_placed_ * X_BarGrip_[2]).x());
@@ -492,8 +494,8 @@ bool Planner::PlanPlaceConfiguration() {
       const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
       const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
       const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
-      const double x_lo = std::max({lx.lower, r == 0 ? wc.x() - reach : x_bound[2], r == 0 ? -1e9 : wc_mid + sep});
-      const double x_hi = std::min({lx.upper, r == 0 ? x_bound[0] : wc.x() + reach, r == 0 ? wc_mid - sep : 1e9});
+      const double x_lo = std::max({lx.lower, r == 0 ? wc.x() - reach : x_bound[2], r == 0 || !confine ? -1e9 : wc_mid + sep});
+      const double x_hi = std::min({lx.upper, r == 0 ? x_bound[0] : wc.x() + reach, r == 0 && confine ? wc_mid - sep : 1e9});
       const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
       if (x_lo > x_hi || y_lo > y_hi) continue;
       const std::size_t had = cands[r].size();
@@ -1267,7 +1269,9 @@ bool Planner::PlanTransport() {
     const Waypoint w = path.back();
     const RigidTransform& X_next = X[static_cast<std::size_t>(k) + 1];
     // Candidates: 0 follows the grips, 1 the arms at a comfortable reach, then random samples.
-    const int reach_candidate = p_.transport.comfortable_reach > 0.0 ? 1 : -1;
+    // (Straight bars only: measured on rc4's mats; rc4's U-bar C-11 lost its transport with it.)
+    const int reach_candidate =
+        p_.transport.comfortable_reach > 0.0 && rebar_->shape == model::ShapeKind::kStraight ? 1 : -1;
     const int num_candidates = p_.transport.samples_per_waypoint + (reach_candidate > 0 ? 1 : 0);
     for (int c = 0; c <= num_candidates; ++c) {
       std::vector<CarryGrip> grips;
