@@ -116,9 +116,19 @@ geometry::RigidTransform DefaultCagePlacement(const CellModel& cell, const model
   }
   const Extent e = ExtentAt(pts, best_yaw);
   const TableDescription& table = cell.description().table;
+  // The bars rest on spacers; a cage with supports of its own that reach lower (a jig) rests on
+  // them instead.
+  double lift = table.spacer_height_m - min_z;
+  for (const model::Support& s : cage.supports) {
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d half(corner & 1 ? 0.5 : -0.5, corner & 2 ? 0.5 : -0.5, corner & 4 ? 0.5 : -0.5);
+      const Eigen::Vector3d p_Cage = s.X_CageSupport * Eigen::Vector3d(half.cwiseProduct(s.size_m));
+      lift = std::max(lift, -p_Cage.z());
+    }
+  }
   const Eigen::Vector3d t(table.top_center_m.x() - 0.5 * (e.min_x + e.max_x),
                           table.top_center_m.y() - 0.5 * (e.min_y + e.max_y),
-                          table.top_center_m.z() + table.spacer_height_m - min_z);
+                          table.top_center_m.z() + lift);
   return geometry::RigidTransform(geometry::RotZ(best_yaw), t);
 }
 

@@ -278,8 +278,9 @@ double UrdfOpwMismatch(const ArmDescription& arm);
 // ARCHITECTURE §3: the default placement X_CellCage of `cage` on the table: rotated about z only
 // so that its longest horizontal extent runs along the cell x axis (of the two rotations that do
 // so, the one with the smaller turn; ties keep the cage's own x), centred on the table top in x
-// and y, the lowest bar surface point `spacer_height_m` above the table top. Throws
-// std::invalid_argument when the cage has no bar.
+// and y, the lowest bar surface point `spacer_height_m` above the table top, or higher when the
+// cage's own supports reach lower (a jig): then the lowest support corner is on the table top.
+// Throws std::invalid_argument when the cage has no bar.
 geometry::RigidTransform DefaultCagePlacement(const CellModel& cell, const model::Cage& cage);
 
 }  // namespace rebarcell::kinematics

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <stdexcept>
@@ -145,9 +146,9 @@ class Builder {
     return Add(group, ShapeKind::kStraight, d, {a, b}, 0.0, std::move(info));
   }
 
-  void AddSupport(const Vector3d& centre, const Vector3d& size) {
+  void AddSupport(const Vector3d& centre, const Vector3d& size, const std::string& kind = "chair") {
     Support s;
-    s.name = "chair-" + std::to_string(cage_.supports.size() + 1);
+    s.name = kind + "-" + std::to_string(cage_.supports.size() + 1);
     s.X_CageSupport = RigidTransform(centre);
     s.size_m = size;
     cage_.supports.push_back(std::move(s));
@@ -327,7 +328,8 @@ void PerLeg(const Cage& cage, const std::vector<BarInfo>& info, const std::vecto
 }
 
 // Fills the supplementary data from the bars, their roles and the tie selection.
-Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centre_Cage) {
+Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centre_Cage,
+              bool open_below = false) {
   Cage& cage = builder.cage();
   const std::vector<BarInfo>& info = builder.info();
   const std::size_t n = cage.bars.size();
@@ -400,6 +402,33 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
     }
     per_bar[b].push_back({k, a, b, s_b});
   }
+  // The tie's first bar direction (the bar placed earlier) and the tool's approach direction.
+  auto tie_dir_a = [&](const Draft& d) -> Vector3d {
+    const Crossing& c = crossings[d.crossing];
+    return c.bar_a == cage.bars[d.a].id ? c.dir_a_Cage : c.dir_b_Cage;
+  };
+  auto tie_approach = [&](const Draft& d) -> Vector3d {
+    const Crossing& c = crossings[d.crossing];
+    const bool a_is_ca = c.bar_a == cage.bars[d.a].id;
+    const Vector3d dir_a = a_is_ca ? c.dir_a_Cage : c.dir_b_Cage;
+    const Vector3d dir_b = a_is_ca ? c.dir_b_Cage : c.dir_a_Cage;
+    Vector3d nrm = dir_a.cross(dir_b);
+    if (nrm.norm() < 1e-6) {
+      nrm = kZ - kZ.dot(dir_a) * dir_a;
+      if (nrm.norm() < 1e-6) nrm = kY - kY.dot(dir_a) * dir_a;
+    }
+    nrm.normalize();
+    // From above when the bars lie in a horizontal-ish plane (mats), else from the outside of
+    // the cage (vertical faces, beam and column sides). A cage that is open below (built on a
+    // jig) is approached from the outside everywhere, its bottom from below.
+    Vector3d approach = nrm;
+    if (std::abs(nrm.z()) >= 0.5 && !open_below) {
+      if (approach.z() > 0) approach = -approach;
+    } else if (approach.dot(c.p_Cage - centre_Cage) > 0) {
+      approach = -approach;
+    }
+    return approach;
+  };
   std::int64_t next_tie = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t b = order[k];
@@ -467,24 +496,7 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
       tie.id = TieId(next_tie++);
       tie.bar_a = cage.bars[d.a].id;
       tie.bar_b = cage.bars[d.b].id;
-      const bool a_is_ca = c.bar_a == tie.bar_a;
-      const Vector3d dir_a = a_is_ca ? c.dir_a_Cage : c.dir_b_Cage;
-      const Vector3d dir_b = a_is_ca ? c.dir_b_Cage : c.dir_a_Cage;
-      Vector3d nrm = dir_a.cross(dir_b);
-      if (nrm.norm() < 1e-6) {
-        nrm = kZ - kZ.dot(dir_a) * dir_a;
-        if (nrm.norm() < 1e-6) nrm = kY - kY.dot(dir_a) * dir_a;
-      }
-      nrm.normalize();
-      // Approach: from above when the bars lie in a horizontal-ish plane (mats), else from the
-      // outside of the cage (vertical faces, beam and column sides).
-      Vector3d approach = nrm;
-      if (std::abs(nrm.z()) >= 0.5) {
-        if (approach.z() > 0) approach = -approach;
-      } else if (approach.dot(c.p_Cage - centre_Cage) > 0) {
-        approach = -approach;
-      }
-      tie.X_CageTie = FrameAt(c.p_Cage, dir_a, approach);
+      tie.X_CageTie = FrameAt(c.p_Cage, tie_dir_a(d), tie_approach(d));
       const int robot = sorted_phase[di] == 1 ? 0 : sorted_phase[di] == 2 ? 2 : -1;
       if (robot >= 0 && !released[robot]) {
         instr.releases.push_back({tie.id, robot});
@@ -598,7 +610,23 @@ Cage GenerateRc1(const Rc1Params& p) {
     }
     return t;
   };
-  return Finalize(B, select, {L / 2, W / 2, H / 2});
+  const bool on_jig = p.jig_height_m > 0;
+  if (on_jig) {
+    Require(p.jig_height_m > p.jig_post_clearance_m, "Rc1Params.jig_height_m", p.jig_height_m);
+    Require(p.jig_post_thickness_m > 0, "Rc1Params.jig_post_thickness_m", p.jig_post_thickness_m);
+    double z_low = std::numeric_limits<double>::infinity();
+    for (const Rebar& bar : B.cage().bars) {
+      for (const Vector3d& q : bar.SampledCenterline_Cage().points) {
+        z_low = std::min(z_low, q.z() - 0.5 * bar.diameter_m);
+      }
+    }
+    const double top = z_low - p.jig_post_clearance_m, bottom = z_low - p.jig_height_m;
+    const double off = p.jig_post_offset_m + 0.5 * p.jig_post_thickness_m;
+    for (double x : {x0 - off, x1 + off}) {
+      B.AddSupport({x, W / 2, 0.5 * (top + bottom)}, {p.jig_post_thickness_m, W, top - bottom}, "jig-post");
+    }
+  }
+  return Finalize(B, select, {L / 2, W / 2, H / 2}, on_jig);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1147,6 +1175,13 @@ Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
     }
     throw std::invalid_argument("reference cage rc3 has no variant \"" + std::string(variant) +
                                 "\" (known: hoop, helix)");
+  }
+  if (name == "rc1" && variant == "jig") {
+    Rc1Params p;
+    p.jig_height_m = kRc1JigHeightM;
+    Cage cage = GenerateRc1(p);
+    cage.name = "rc1-jig";
+    return cage;
   }
   if (!variant.empty()) {
     throw std::invalid_argument("reference cage " + std::string(name) + " has no variant \"" +

@@ -30,7 +30,8 @@ std::vector<std::string> GeneratedCageNames();
 bool IsGeneratedCageName(std::string_view name);
 
 // Generates reference cage `name` ("rc1" ... "rc6") with its default parameters. `variant` is
-// "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops).
+// "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops), rc1 "jig"
+// (the beam built on a jig, named "rc1-jig": see Rc1Params::jig_height_m).
 // Throws std::invalid_argument naming the bad name or variant.
 Cage GenerateReferenceCage(std::string_view name, std::string_view variant = "");
 
@@ -44,8 +45,22 @@ struct Rc1Params {
   double stirrup_end_distance_m = 0.050;  // first and last stirrup from the ends
   double hook_tail_diameters = 10.0;      // straight end after each 135° hook, in bar diameters
   double crossing_gap_m = kDefaultCrossingGapM;
+  // 0: the beam lies on the table (the reference cage as rebar-domain.md specifies it; its
+  // bottom ties have no open side there). > 0 (variant "jig"): the beam is built on a jig, its
+  // lowest bar this high above the table, so that the tying tool reaches the bottom corners
+  // from outside and below and the bottom bars from below. The jig is two posts beyond the bar
+  // ends, their tops `jig_post_clearance_m` below the cage so that a stirrup slid off an end
+  // passes over them; the holders that keep the longitudinal bars in place until the stirrups
+  // are tied (they open for a stirrup sliding past) are not modelled.
+  double jig_height_m = 0.0;
+  double jig_post_clearance_m = 0.10;
+  double jig_post_offset_m = 0.05;  // from the bar ends, along the beam
+  double jig_post_thickness_m = 0.04;
 };
 Cage GenerateRc1(const Rc1Params& p = {});
+// The jig height of rc1's variant "jig" (plan it with cells/beam-jig.json, whose gantries reach
+// high enough to pass over the raised beam).
+inline constexpr double kRc1JigHeightM = 0.62;
 
 // rc2 column_sq8 (built lying, axis along x): 8 φ10 verticals, 25 levels of a square and a
 // diamond φ6 link.

@@ -892,15 +892,16 @@ bool Planner::DeriveTieInstructions() {
       }
       if (w == "cancelled") return false;
     }
+    std::string why_alone;  // with both placing robots released: robot 2 alone
     if (found < 0 && given[i] != 3) {
-      std::string w;
-      if (reachable(ties_[i], 3, &w)) found = 3;
-      if (w == "cancelled") return false;
+      if (reachable(ties_[i], 3, &why_alone)) found = 3;
+      if (why_alone == "cancelled") return false;
     }
     if (found < 0) {
       plan_.failed_tie = ties_[i].id;
+      const std::string alone = why_alone.empty() ? "" : "; with both released: " + why_alone.substr(why_alone.find(": ") + 2);
       return Fail(PlanStatus::kNoTieConfiguration,
-                  why + " (nor with robot 1, robot 3 or both of them released)");
+                  why + " (nor with robot 1, robot 3 or both of them released" + alone + ")");
     }
     final_set[i] = found;
   }

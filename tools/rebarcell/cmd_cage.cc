@@ -20,7 +20,7 @@ namespace {
 using Json = nlohmann::ordered_json;
 
 constexpr const char* kCageUsage =
-    "usage: rebarcell cage generate rc1..rc6|mini [--variant helix] [--units m|mm] [-o FILE]\n"
+    "usage: rebarcell cage generate rc1..rc6|mini [--variant helix|jig] [--units m|mm] [-o FILE]\n"
     "       rebarcell cage info FILE [--json]\n"
     "       rebarcell cage validate FILE\n"
     "\n"

@@ -12,7 +12,7 @@ constexpr const char* kUsage =
     "usage: rebarcell <command> [options]\n"
     "\n"
     "commands:\n"
-    "  cage generate rc1..rc6|mini [--variant helix] [-o FILE]   generate a reference cage\n"
+    "  cage generate rc1..rc6|mini [--variant V] [-o FILE]    generate a reference cage (V: helix, jig)\n"
     "  cage info FILE [--json]                                summary of a cage (JSON or IFC)\n"
     "  cage validate FILE                                     list every problem; exit 1 if invalid\n"
     "  kin fk --q j1,...,j6 [--deg]                           IRB 1200 flange pose in its base frame\n"

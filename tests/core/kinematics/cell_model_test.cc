@@ -160,5 +160,26 @@ TEST(CellModelTest, DefaultCagePlacementTurnsTheLongSideAlongXAndSitsOnSpacers) 
   EXPECT_THROW(DefaultCagePlacement(cell, model::Cage{}), std::invalid_argument);
 }
 
+// A cage on supports of its own that reach lower than the bars' spacers (a jig) stands on them;
+// supports inside the cage (chairs between two mats) leave the placement alone.
+TEST(CellModelTest, DefaultCagePlacementStandsACageOnItsOwnLowSupports) {
+  const CellModel& cell = DefaultCell();
+  model::Cage cage;
+  cage.bars.push_back(StraightBar(1, {0, 0, 0.5}, {3, 0, 0.5}, 0.012));
+  cage.bars.push_back(StraightBar(2, {0, 0.25, 0.5}, {3, 0.25, 0.5}, 0.012));
+  model::Support chair;
+  chair.X_CageSupport = geometry::RigidTransform(Eigen::Vector3d(1.5, 0.125, 0.55));
+  chair.size_m = Eigen::Vector3d(0.04, 0.04, 0.08);
+  cage.supports.push_back(chair);
+  EXPECT_NEAR((DefaultCagePlacement(cell, cage) * Eigen::Vector3d(0, 0, 0.5)).z() - 0.006, 0.45 + 0.03, 1e-12);
+  model::Support post;  // from z = 0 to 0.4 in the cage frame, under the bar ends
+  post.X_CageSupport = geometry::RigidTransform(Eigen::Vector3d(-0.1, 0.125, 0.2));
+  post.size_m = Eigen::Vector3d(0.04, 0.25, 0.4);
+  cage.supports.push_back(post);
+  const geometry::RigidTransform X = DefaultCagePlacement(cell, cage);
+  EXPECT_NEAR((X * Eigen::Vector3d(0, 0, 0)).z(), 0.45, 1e-12);  // the post's foot on the table
+  EXPECT_NEAR((X * Eigen::Vector3d(0, 0, 0.5)).z() - 0.006, 0.45 + 0.494, 1e-12);
+}
+
 }  // namespace
 }  // namespace rebarcell::kinematics

@@ -20,9 +20,10 @@ struct Named {
   std::string name;
   std::string variant;
 };
-// The six reference cages (rc3 in both variants) and the generated demo mat `mini`.
-const std::vector<Named> kAll = {{"rc1", ""}, {"rc2", ""}, {"rc3", ""}, {"rc3", "helix"},
-                                 {"rc4", ""}, {"rc5", ""}, {"rc6", ""}, {"mini", ""}};
+// The six reference cages (rc1 and rc3 in both variants) and the generated demo mat `mini`.
+const std::vector<Named> kAll = {{"rc1", ""}, {"rc1", "jig"}, {"rc2", ""}, {"rc3", ""},
+                                 {"rc3", "helix"}, {"rc4", ""}, {"rc5", ""}, {"rc6", ""},
+                                 {"mini", ""}};
 
 std::string Label(const Named& n) { return n.variant.empty() ? n.name : n.name + "-" + n.variant; }
 
@@ -38,6 +39,18 @@ struct Box {
   Vector3d lo = Vector3d::Constant(1e300), hi = Vector3d::Constant(-1e300);
 };
 
+// The box around every bar's surface (centreline samples widened by the radius).
+Box BarsBox(const Cage& cage) {
+  Box b;
+  for (const Rebar& bar : cage.bars) {
+    for (const Vector3d& p : bar.SampledCenterline_Cage().points) {
+      b.lo = b.lo.cwiseMin(p - Vector3d::Constant(0.5 * bar.diameter_m));
+      b.hi = b.hi.cwiseMax(p + Vector3d::Constant(0.5 * bar.diameter_m));
+    }
+  }
+  return b;
+}
+
 TEST(ReferenceCagesTest, NamesAndErrors) {
   EXPECT_EQ(ReferenceCageNames(), (std::vector<std::string>{"rc1", "rc2", "rc3", "rc4", "rc5", "rc6"}));
   EXPECT_EQ(GeneratedCageNames(), (std::vector<std::string>{"rc1", "rc2", "rc3", "rc4", "rc5", "rc6", "mini"}));
@@ -51,6 +64,7 @@ TEST(ReferenceCagesTest, NamesAndErrors) {
   EXPECT_THROW(GenerateReferenceCage("rc7"), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc3", "spiral"), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc6", "helix"), std::invalid_argument);
+  EXPECT_THROW(GenerateReferenceCage("rc4", "jig"), std::invalid_argument);
   try {
     GenerateReferenceCage("nope");
     FAIL();
@@ -96,7 +110,7 @@ TEST(ReferenceCagesTest, Rc6HasTheSeedScale) {
 }
 
 TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
-  const std::map<std::string, std::size_t> expect = {{"rc1", 30}, {"rc2", 58}, {"rc3", 44},
+  const std::map<std::string, std::size_t> expect = {{"rc1", 30}, {"rc1-jig", 30}, {"rc2", 58}, {"rc3", 44},
                                                      {"rc3-helix", 14}, {"rc4", 98}, {"rc5", 92},
                                                      {"rc6", 224}, {"mini", 7}};
   for (const auto& n : kAll) EXPECT_EQ(Get(n).bars.size(), expect.at(Label(n))) << Label(n);
@@ -114,7 +128,7 @@ TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
 // tied on their top leg only, 3 crossings on the B-closing ones: 1 186, not the notes' 1 260,
 // see docs/decisions.md).
 TEST(ReferenceCagesTest, TieCountsMatchTheNotes) {
-  const std::map<std::string, std::size_t> expect = {{"rc1", 139}, {"rc2", 252}, {"rc3", 185},
+  const std::map<std::string, std::size_t> expect = {{"rc1", 139}, {"rc1-jig", 139}, {"rc2", 252}, {"rc3", 185},
                                                      {"rc3-helix", 180}, {"rc4", 327}, {"rc5", 284},
                                                      {"rc6", 1186}, {"mini", 11}};
   for (const auto& n : kAll) {
@@ -271,8 +285,9 @@ TEST(ReferenceCagesTest, EveryTieIsWhereItsTwoBarsCross) {
       const bool straight = a->shape == ShapeKind::kStraight && b->shape == ShapeKind::kStraight;
       EXPECT_LT(sa, straight ? 1e-9 : 0.3) << Label(n) << " tie " << t.id.value();
       EXPECT_LT(sb, straight ? 1e-9 : 0.3) << Label(n) << " tie " << t.id.value();
-      // Approach from above on mats (horizontal bar planes): z points down.
-      if (std::abs(z.z()) > 0.5) {
+      // Approach from above on mats (horizontal bar planes): z points down. (rc1 on its jig is
+      // open below: Rc1JigRaisesTheBeamOnPostsAndTiesTheBottomFromBelow.)
+      if (std::abs(z.z()) > 0.5 && Label(n) != "rc1-jig") {
         EXPECT_LT(z.z(), 0.0) << Label(n) << " tie " << t.id.value();
       }
     }
@@ -534,6 +549,47 @@ TEST(ReferenceCagesTest, UBarTiesAreOnTheTopLeg) {
     }
     EXPECT_GE(u_ties, 2 * static_cast<int>(z_range.size())) << name;
   }
+}
+
+// rc1 on its jig (docs/decisions.md, "rc1 on a beam jig"): the same bars and ties as rc1, two
+// posts beyond the bar ends and clear below the beam, and every tie approached from outside the
+// beam, the bottom bars' from below. On the table the bottom bars' ties are approached from
+// above, through the stirrup's own top leg.
+TEST(ReferenceCagesTest, Rc1JigRaisesTheBeamOnPostsAndTiesTheBottomFromBelow) {
+  const Cage& table = Get({"rc1", ""});
+  const Cage& jig = Get({"rc1", "jig"});
+  EXPECT_EQ(jig.name, "rc1-jig");
+  EXPECT_TRUE(table.supports.empty());
+  ASSERT_EQ(jig.bars.size(), table.bars.size());
+  ASSERT_EQ(jig.supplementary->ties.size(), table.supplementary->ties.size());
+  const Box bars = BarsBox(jig);
+  ASSERT_EQ(jig.supports.size(), 2u);
+  for (const Support& s : jig.supports) {
+    SCOPED_TRACE(s.name);
+    EXPECT_EQ(s.name.rfind("jig-post-", 0), 0u);
+    const Vector3d c = s.X_CageSupport.translation(), h = 0.5 * s.size_m;
+    EXPECT_TRUE(c.x() + h.x() < bars.lo.x() || c.x() - h.x() > bars.hi.x());
+    EXPECT_NEAR(c.z() + h.z(), bars.lo.z() - Rc1Params{}.jig_post_clearance_m, 1e-9);
+    EXPECT_NEAR(c.z() - h.z(), bars.lo.z() - kRc1JigHeightM, 1e-9);
+  }
+  const Vector3d centre = 0.5 * (bars.lo + bars.hi);
+  int from_below = 0;
+  for (std::size_t i = 0; i < jig.supplementary->ties.size(); ++i) {
+    const TiePoint& t = jig.supplementary->ties[i];
+    SCOPED_TRACE("tie #" + std::to_string(t.id.value()));
+    const Vector3d p = t.X_CageTie.translation();
+    const Vector3d approach = t.X_CageTie.rotation().col(2);
+    EXPECT_LT(approach.dot(p - centre), 0.0);  // from outside
+    const bool bottom = p.z() < bars.lo.z() + 0.05;
+    if (bottom) {
+      EXPECT_GT(approach.z(), 0.5);
+      ++from_below;
+    }
+    const Vector3d on_table = table.supplementary->ties[i].X_CageTie.rotation().col(2);
+    if (bottom && std::abs(p.y() - centre.y()) < 0.08) EXPECT_LT(on_table.z(), -0.99);
+  }
+  // 21 stirrups x 2 bottom corners, 11 x 2 bottom middle bars.
+  EXPECT_EQ(from_below, 21 * 2 + 11 * 2);
 }
 
 }  // namespace

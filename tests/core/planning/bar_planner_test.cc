@@ -2,11 +2,14 @@
 // itself catches planted faults; plans are byte-identical across threads.
 #include "core/planning/bar_planner.h"
 
+#include <memory>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "core/collision/query_context.h"
+#include "core/formats/cell_json.h"
 #include "core/planning/verifier.h"
 #include "tests/core/planning/planning_test_util.h"
 
@@ -60,6 +63,31 @@ TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
   }
   EXPECT_TRUE(saw_place && saw_transport);
   EXPECT_EQ(plan.segments.back().waypoints.back().q, scene.cell->home());
+}
+
+// rc1 on its jig in the beam-jig cell (docs/decisions.md, "rc1 on a beam jig"): stirrup D-4
+// has its four ties at the corner bars, the two bottom ones approached from outside and below,
+// which the beam on the table leaves no room for. It plans and verifies with seed 1.
+TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
+  const auto cell = std::make_shared<const kinematics::CellModel>(
+      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json"));
+  const PlanningScene scene = MakePlanningScene(cell, model::GenerateReferenceCage("rc1", "jig"));
+  collision::QueryContext ctx(*scene.world);
+  const BarPlan plan = Plan(scene, BarLabelled(scene, "D-4"), kSeed, ctx);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+  EXPECT_TRUE(v.ok) << DescribeVerdict(v);
+  std::set<std::int64_t> ties, from_below;
+  for (const Segment& s : plan.segments) {
+    if (s.kind != SegmentKind::kTie || !s.tie) continue;
+    ties.insert(s.tie->value());
+    for (const model::TiePoint& t : scene.cage.supplementary->ties) {
+      const Eigen::Vector3d axis_Cell = (*scene.cage.X_CellCage * t.X_CageTie).rotation().col(2);
+      if (t.id == *s.tie && axis_Cell.z() > 0.5) from_below.insert(t.id.value());
+    }
+  }
+  EXPECT_EQ(ties.size(), 4u);
+  EXPECT_EQ(from_below.size(), 2u);
 }
 
 // B-38 lies at the end of rc6 next to robot 1's home: robot 3 grips it less than two gantry
