@@ -615,7 +615,9 @@ TEST(ReferenceCagesTest, Rc1JigRaisesTheBeamOnPostsAndTiesTheBottomFromBelow) {
       ++from_below;
     }
     const Vector3d on_table = table.supplementary->ties[i].X_CageTie.rotation().col(2);
-    if (bottom && std::abs(p.y() - centre.y()) < 0.08) EXPECT_LT(on_table.z(), -0.99);
+    if (bottom && std::abs(p.y() - centre.y()) < 0.08) {
+      EXPECT_LT(on_table.z(), -0.99);
+    }
   }
   // 21 stirrups x 2 bottom corners, 11 x 2 bottom middle bars.
   EXPECT_EQ(from_below, 21 * 2 + 11 * 2);
