@@ -106,8 +106,10 @@ std::vector<TimelineItem> BuildTimeline(const formats::ProgramDocument& program,
           if (!held.empty()) xyz = step.after.xyz_m + offset;
           break;
         case formats::ProgramStepKind::kCloseGripper:
+          // The end as the next step's start is computed (bar_t0 + extra + t): start + gripper
+          // time rounds differently and could put this step's events after the next step's start.
           extra += params.gripper_action_s;
-          end = start + params.gripper_action_s;
+          end = bar_t0 + extra + step.t_start_s;
           if (step.robot && std::find(held.begin(), held.end(), *step.robot) == held.end()) held.push_back(*step.robot);
           std::sort(held.begin(), held.end());
           if (!picked) {
@@ -117,7 +119,7 @@ std::vector<TimelineItem> BuildTimeline(const formats::ProgramDocument& program,
           break;
         case formats::ProgramStepKind::kOpenGripper:
           extra += params.gripper_action_s;
-          end = start + params.gripper_action_s;
+          end = bar_t0 + extra + step.t_start_s;
           if (step.robot) held.erase(std::remove(held.begin(), held.end(), *step.robot), held.end());
           break;
         case formats::ProgramStepKind::kTie: {

@@ -335,12 +335,22 @@ function selectBar(id, from) {
 
 // ---------- twin (live build) ----------
 
+// A twin read races the stream: a twin event applied while the read was in flight is newer than
+// the snapshot (it showed a placed bar as picked again), and of two reads only the last one
+// counts. Such a snapshot is dropped and read again.
+let twinRead = 0;
+let twinEventsApplied = 0;
 async function loadTwin() {
   if (!state.cage) return;
+  const read = ++twinRead;
+  const events = twinEventsApplied;
+  let body = null;
   try {
-    const { body } = await api.get(`/api/v1/cages/${state.cage.id}/twin`);
-    state.twin = body;
-  } catch { state.twin = null; }
+    ({ body } = await api.get(`/api/v1/cages/${state.cage.id}/twin`));
+  } catch { body = null; }
+  if (read !== twinRead) return;
+  if (events !== twinEventsApplied) { loadTwin(); return; }
+  state.twin = body;
   applyTwin();
 }
 
@@ -971,6 +981,7 @@ function onEvent(ev) {
   }
   if (ev.topic === 'twin' && state.cage && d.cage_version_id === state.cage.latest_version?.id) {
     const b = (state.twin?.bars || []).find((x) => x.bar === d.bar_id);
+    twinEventsApplied++;
     if (b) {
       Object.assign(b, { state: d.state, ties_done: d.ties_done, ties_total: d.ties_total });
       if (d.reason) b.failure_reason = d.reason;
