@@ -170,10 +170,14 @@ TEST(CrashTest, EveryAcknowledgedWriteSurvivesSigkill) {
     if (max_cell_seq > 0) {
       auto ex = store->GetExecution(execution).value();
       EXPECT_GE(ex.last_cell_seq, max_cell_seq);
-      // A resend of the last acknowledged cell event is recognised, not applied again.
+      // A resend of the last acknowledged cell event is recognised, not applied again. The child
+      // acknowledges a batch event by event after its commit, so a kill between two acks leaves a
+      // picked or placed event last: the resend is the event that cell_seq had.
+      const CellEventKind kinds[] = {CellEventKind::kBarPicked, CellEventKind::kBarPlaced,
+                                     CellEventKind::kBarTied};
       CellEvent e;
       e.cell_seq = max_cell_seq;
-      e.kind = CellEventKind::kBarTied;
+      e.kind = kinds[(max_cell_seq - 1) % 3];
       e.bar = model::RebarId((max_cell_seq - 1) / 3);
       auto r = store->IngestCellEvents(execution, {e}).value();
       EXPECT_EQ(r.duplicates.size(), 1u);
