@@ -1,6 +1,7 @@
 #include "core/formats/cell_json.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <numbers>
@@ -424,7 +425,12 @@ CellReadResult ReadCellJson(std::string_view text) {
   if (!rd.IsObject(doc, "")) return result;
   rd.CheckKeys(doc, "", {"format", "format_version", "name", "arms", "tools", "gantry", "robots",
                          "safe_position", "self_collision_skip", "table", "fixture",
-                         "static_boxes"});
+                         "static_boxes", "extends"});
+  if (doc.contains("extends")) {
+    rd.Error("/extends", "'extends' names a base cell file; it is resolved only when the cell is "
+                         "read from a file (ReadCellJsonFile, rebarcell --cell FILE)");
+    return result;
+  }
   CellDescription cell;
   std::string format;
   if (rd.String(doc, "format", "", format) && format != "rebarcell.cell") {
@@ -658,16 +664,68 @@ CellReadResult ReadCellJson(std::string_view text) {
   return result;
 }
 
-CellReadResult ReadCellJsonFile(const std::string& path) {
+namespace {
+
+// The text of the cell file at `path` with its "extends" chain resolved: the base file (a path
+// relative to this file) with this file laid over it as a JSON merge patch (RFC 7386: objects
+// merge, everything else, arrays too, replaces). A file without "extends", or that is not a JSON
+// object, comes back unchanged for ReadCellJson to judge. nullopt and a problem when a file
+// cannot be read or a base is not valid JSON.
+std::optional<std::string> ResolvedCellText(const std::string& path, int depth,
+                                            std::vector<Problem>& problems) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    CellReadResult r;
-    r.problems.push_back({Severity::kError, "", "cannot open cell file '" + path + "'"});
-    return r;
+    problems.push_back({Severity::kError, depth == 0 ? "" : "/extends", "cannot open cell file '" + path + "'"});
+    return std::nullopt;
   }
   std::ostringstream s;
   s << in.rdbuf();
-  return ReadCellJson(s.str());
+  const json doc = json::parse(s.str(), nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("extends")) {
+    if (depth > 0 && (doc.is_discarded() || !doc.is_object())) {
+      problems.push_back({Severity::kError, "/extends", "base cell file '" + path + "' is not a JSON object"});
+      return std::nullopt;
+    }
+    return s.str();
+  }
+  const json& base_name = doc["extends"];
+  if (!base_name.is_string()) {
+    problems.push_back({Severity::kError, "/extends", "extends must be the path of a base cell file"});
+    return std::nullopt;
+  }
+  constexpr int kMaxDepth = 8;
+  if (depth >= kMaxDepth) {
+    problems.push_back({Severity::kError, "/extends", "more than " + std::to_string(kMaxDepth) +
+                                                          " bases in a row at '" + path + "' (a cycle?)"});
+    return std::nullopt;
+  }
+  const std::string base_path =
+      (std::filesystem::path(path).parent_path() / base_name.get<std::string>()).string();
+  const std::optional<std::string> base_text = ResolvedCellText(base_path, depth + 1, problems);
+  if (!base_text) return std::nullopt;
+  json merged = json::parse(*base_text, nullptr, /*allow_exceptions=*/false);
+  if (merged.is_discarded()) {
+    problems.push_back({Severity::kError, "/extends", "base cell file '" + base_path + "' is not valid JSON"});
+    return std::nullopt;
+  }
+  json patch = doc;
+  patch.erase("extends");
+  merged.merge_patch(patch);
+  return merged.dump();
+}
+
+}  // namespace
+
+CellFileText ReadCellFileText(const std::string& path) {
+  CellFileText out;
+  out.text = ResolvedCellText(path, 0, out.problems);
+  return out;
+}
+
+CellReadResult ReadCellJsonFile(const std::string& path) {
+  CellFileText text = ReadCellFileText(path);
+  if (!text.text) return CellReadResult{std::nullopt, std::move(text.problems)};
+  return ReadCellJson(*text.text);
 }
 
 kinematics::CellModel LoadCellModel(const std::string& path) {

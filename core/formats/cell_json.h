@@ -24,7 +24,20 @@ struct CellReadResult {
 // Thread-safe (pure function).
 CellReadResult ReadCellJson(std::string_view text);
 
-// Reads the file at `path`; an unreadable file is a Problem with an empty pointer.
+// The text of the cell file at `path` with its "extends" chain resolved (docs/formats/
+// cell-json.md): the base cell with the file laid over it as a JSON merge patch, or the file's
+// own bytes when it extends nothing. It is what ReadCellJsonFile parses and what a plan's cell
+// hash is taken over, so a plan made in an extending cell no longer matches once its base
+// changes. `text` is nullopt when a file cannot be read or a base is not a JSON object; the
+// reason is in `problems` (pointer "" for the file itself, "/extends" for a base).
+struct CellFileText {
+  std::optional<std::string> text;
+  std::vector<Problem> problems;
+};
+CellFileText ReadCellFileText(const std::string& path);
+
+// Reads the file at `path` (its "extends" resolved) and parses it; an unreadable file is a
+// Problem with an empty pointer.
 CellReadResult ReadCellJsonFile(const std::string& path);
 
 // Reads `path` and builds the model; throws std::runtime_error listing every problem when the

@@ -403,33 +403,6 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
     }
     per_bar[b].push_back({k, a, b, s_b});
   }
-  // The tie's first bar direction (the bar placed earlier) and the tool's approach direction.
-  auto tie_dir_a = [&](const Draft& d) -> Vector3d {
-    const Crossing& c = crossings[d.crossing];
-    return c.bar_a == cage.bars[d.a].id ? c.dir_a_Cage : c.dir_b_Cage;
-  };
-  auto tie_approach = [&](const Draft& d) -> Vector3d {
-    const Crossing& c = crossings[d.crossing];
-    const bool a_is_ca = c.bar_a == cage.bars[d.a].id;
-    const Vector3d dir_a = a_is_ca ? c.dir_a_Cage : c.dir_b_Cage;
-    const Vector3d dir_b = a_is_ca ? c.dir_b_Cage : c.dir_a_Cage;
-    Vector3d nrm = dir_a.cross(dir_b);
-    if (nrm.norm() < 1e-6) {
-      nrm = kZ - kZ.dot(dir_a) * dir_a;
-      if (nrm.norm() < 1e-6) nrm = kY - kY.dot(dir_a) * dir_a;
-    }
-    nrm.normalize();
-    // From above when the bars lie in a horizontal-ish plane (mats), else from the outside of
-    // the cage (vertical faces, beam and column sides). A cage that is open below (built on a
-    // jig) is approached from the outside everywhere, its bottom from below.
-    Vector3d approach = nrm;
-    if (std::abs(nrm.z()) >= 0.5 && !open_below) {
-      if (approach.z() > 0) approach = -approach;
-    } else if (approach.dot(c.p_Cage - centre_Cage) > 0) {
-      approach = -approach;
-    }
-    return approach;
-  };
   std::int64_t next_tie = 0;
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t b = order[k];
@@ -497,7 +470,25 @@ Cage Finalize(Builder& builder, const TieSelector& select, const Vector3d& centr
       tie.id = TieId(next_tie++);
       tie.bar_a = cage.bars[d.a].id;
       tie.bar_b = cage.bars[d.b].id;
-      tie.X_CageTie = FrameAt(c.p_Cage, tie_dir_a(d), tie_approach(d));
+      const bool a_is_ca = c.bar_a == tie.bar_a;
+      const Vector3d dir_a = a_is_ca ? c.dir_a_Cage : c.dir_b_Cage;
+      const Vector3d dir_b = a_is_ca ? c.dir_b_Cage : c.dir_a_Cage;
+      Vector3d nrm = dir_a.cross(dir_b);
+      if (nrm.norm() < 1e-6) {
+        nrm = kZ - kZ.dot(dir_a) * dir_a;
+        if (nrm.norm() < 1e-6) nrm = kY - kY.dot(dir_a) * dir_a;
+      }
+      nrm.normalize();
+      // Approach: from above when the bars lie in a horizontal-ish plane (mats), else from the
+      // outside of the cage (vertical faces, beam and column sides). A cage that is open below
+      // (built on a jig) is approached from the outside everywhere, its bottom from below.
+      Vector3d approach = nrm;
+      if (std::abs(nrm.z()) >= 0.5 && !open_below) {
+        if (approach.z() > 0) approach = -approach;
+      } else if (approach.dot(c.p_Cage - centre_Cage) > 0) {
+        approach = -approach;
+      }
+      tie.X_CageTie = FrameAt(c.p_Cage, dir_a, approach);
       const int robot = sorted_phase[di] == 1 ? 0 : sorted_phase[di] == 2 ? 2 : -1;
       if (robot >= 0 && !released[robot]) {
         instr.releases.push_back({tie.id, robot});

@@ -127,10 +127,12 @@ class Planner {
   bool SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
                               const std::vector<int>& gripping, CellQ& q_approach,
                               std::vector<Waypoint>& in_path);
-  // The same search without failing the plan: false and the reasons in `why` when none found.
+  // The same search without failing the plan: false and the whole message in `why` when none
+  // is found, the tally of rejected samples alone in `reasons` (when not null).
   bool FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
                             const std::vector<int>& gripping, CellQ& q_approach,
-                            std::vector<Waypoint>& in_path, std::string* why);
+                            std::vector<Waypoint>& in_path, std::string* why,
+                            std::string* reasons = nullptr);
   // Completes the tie instructions (issue 7.4): each tie is tried with the robots the
   // instructions leave holding the bar; one robot 2 cannot reach so waits for one more release
   // (robot 3 first, then robot 1, then both), and the ties are reordered into the chain none ->
@@ -476,38 +478,45 @@ bool Planner::PlanPlaceConfiguration() {
       try_gantry(r, *g);
     }
   }
-  // Phase 2 (ours): when no pair of phase 1 leaves the two separations of the gantry order
-  // between the outer robots (grips at nearly the same x: a link or U across the cage), or no
-  // pair of phase 1 is valid, sample the gantry uniformly in the part of its travel that
-  // keeps the order with any sample of the other robot: robot 1 at least one separation left
-  // of the middle of the two grips' wrist centres, robot 3 one right of it. (Bounded only by
-  // the other robot's extreme reach, as before, nearly every phase-2 pair of a transverse bar
-  // still broke the order: rc4 A-23, 2208 of 2208 pairs.)
-  // Straight bars only: U-bars have their own phase 3 below (docs/decisions.md, "U-bars").
-  const bool confine = rebar_->shape == model::ShapeKind::kStraight;
-  auto phase2 = [&]() -> bool {
-    const double wc_mid = 0.5 * (WristCenterFor(cell_, 0, X_placed_ * X_BarGrip_[0]).x() +
-                                 WristCenterFor(cell_, 2, X_placed_ * X_BarGrip_[2]).x());
-    for (int r : kPlacingRobots) {
-      const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]);
-      const double reach = cell_.opw_arm(r).params.reach_m();
-      const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
-      const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
-      const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
-      const double x_lo = std::max({lx.lower, r == 0 ? wc.x() - reach : x_bound[2], r == 0 || !confine ? -1e9 : wc_mid + sep});
-      const double x_hi = std::min({lx.upper, r == 0 ? x_bound[0] : wc.x() + reach, r == 0 && confine ? wc_mid - sep : 1e9});
-      const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
-      if (x_lo > x_hi || y_lo > y_hi) continue;
-      const std::size_t had = cands[r].size();
-      for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size() - had) < wanted; ++s) {
-        if (Cancelled()) return false;
-        ++stats_.samples;
-        const Eigen::Vector3d g(rng_.Uniform(x_lo, x_hi), rng_.Uniform(y_lo, y_hi),
-                                rng_.Uniform(lz.lower, lz.upper));
-        try_gantry(r, g);
-      }
+  // Phases 2 and 3 (ours) sample the gantry uniformly: x within [x_lo, x_hi] and the travel,
+  // y within the arm's reach of its grip's wrist centre, z in the travel, until `wanted` new
+  // candidates. Both split the rails at the middle of the two grips' wrist centres.
+  double wc_x[kNumRobots] = {0, 0, 0};
+  for (int r : kPlacingRobots) wc_x[r] = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]).x();
+  const double wc_mid = 0.5 * (wc_x[0] + wc_x[2]);
+  auto sample_uniform = [&](int r, double x_lo, double x_hi) -> bool {
+    const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]);
+    const double reach = cell_.opw_arm(r).params.reach_m();
+    const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
+    const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
+    const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
+    x_lo = std::max(x_lo, lx.lower);
+    x_hi = std::min(x_hi, lx.upper);
+    const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
+    if (x_lo > x_hi || y_lo > y_hi) return true;
+    const std::size_t had = cands[r].size();
+    for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size() - had) < wanted; ++s) {
+      if (Cancelled()) return false;
+      ++stats_.samples;
+      const Eigen::Vector3d g(rng_.Uniform(x_lo, x_hi), rng_.Uniform(y_lo, y_hi),
+                              rng_.Uniform(lz.lower, lz.upper));
+      try_gantry(r, g);
     }
     return true;
+  };
+  // Phase 2: when no pair of phase 1 leaves the two separations of the gantry order between
+  // the outer robots (grips at nearly the same x: a link or U across the cage), or no pair of
+  // phase 1 is valid. Straight bars keep the order with any sample of the other robot: robot 1
+  // at least one separation left of wc_mid, robot 3 one right of it. (Bounded only by the other
+  // robot's extreme reach, nearly every phase-2 pair of a transverse bar broke the order: rc4
+  // A-23, 2208 of 2208 pairs.) Other shapes keep those looser bounds: U-bars have phase 3
+  // (docs/decisions.md, "U-bars"; confined, rc4's C-11 lost its transport).
+  const bool confine = rebar_->shape == model::ShapeKind::kStraight;
+  const double kOpen = std::numeric_limits<double>::infinity();
+  const double reach0 = cell_.opw_arm(0).params.reach_m(), reach2 = cell_.opw_arm(2).params.reach_m();
+  auto phase2 = [&]() -> bool {
+    return sample_uniform(0, wc_x[0] - reach0, std::min(x_bound[0], confine ? wc_mid - sep : kOpen)) &&
+           sample_uniform(2, std::max(x_bound[2], confine ? wc_mid + sep : -kOpen), wc_x[2] + reach2);
   };
   auto widest = [&] {
     double lo = 1e9, hi = -1e9;
@@ -520,32 +529,13 @@ bool Planner::PlanPlaceConfiguration() {
     if (!phase2()) return false;
     phase2_done = true;
   }
-  // Phase 3 (ours): grips at the same x (a U-bar's vertical web) can leave phases 1 and 2
-  // with candidates of both robots but not one pair two separations apart (each arm takes the
-  // easy reach close above its wrist centre). Split the rails at the middle of the two wrist
-  // centres and sample each robot only on its side, one separation from the split.
+  // Phase 3: grips at the same x (a U-bar's vertical web) can leave phases 1 and 2 with
+  // candidates of both robots but not one pair two separations apart (each arm takes the easy
+  // reach close above its wrist centre): each robot only on its side of wc_mid, one separation
+  // from it.
   if (!cands[0].empty() && !cands[2].empty() && widest() < 2.0 * sep) {
-    const double split = 0.5 * (WristCenterFor(cell_, 0, X_placed_ * X_BarGrip_[0]).x() +
-                                WristCenterFor(cell_, 2, X_placed_ * X_BarGrip_[2]).x());
-    for (int r : kPlacingRobots) {
-      const Eigen::Vector3d wc = WristCenterFor(cell_, r, X_placed_ * X_BarGrip_[r]);
-      const double reach = cell_.opw_arm(r).params.reach_m();
-      const auto& lx = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r))];
-      const auto& ly = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 1)];
-      const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(RobotOffset(r) + 2)];
-      const double x_lo = std::max(lx.lower, r == 0 ? wc.x() - reach : split + sep);
-      const double x_hi = std::min(lx.upper, r == 0 ? split - sep : wc.x() + reach);
-      const double y_lo = std::max(ly.lower, wc.y() - reach), y_hi = std::min(ly.upper, wc.y() + reach);
-      if (x_lo > x_hi || y_lo > y_hi) continue;
-      const std::size_t had = cands[r].size();
-      for (int s = 0; s < p_.place.max_samples && static_cast<int>(cands[r].size() - had) < wanted; ++s) {
-        if (Cancelled()) return false;
-        ++stats_.samples;
-        const Eigen::Vector3d g(rng_.Uniform(x_lo, x_hi), rng_.Uniform(y_lo, y_hi),
-                                rng_.Uniform(lz.lower, lz.upper));
-        try_gantry(r, g);
-      }
-    }
+    if (!sample_uniform(0, wc_x[0] - reach0, wc_mid - sep)) return false;
+    if (!sample_uniform(2, wc_mid + sep, wc_x[2] + reach2)) return false;
   }
   if (cands[0].empty() || cands[2].empty()) {
     return Fail(PlanStatus::kNoPlaceConfiguration,
@@ -821,7 +811,8 @@ bool Planner::SampleTieConfiguration(const model::TiePoint& tie, const CellQ& q_
 
 bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_scene,
                                    const std::vector<int>& gripping, CellQ& q_approach,
-                                   std::vector<Waypoint>& in_path, std::string* why) {
+                                   std::vector<Waypoint>& in_path, std::string* why,
+                                   std::string* reasons) {
   const RigidTransform X_CellTie = world_.X_CellCage() * tie.X_CageTie;
   const double sep = cell_.description().min_gantry_x_separation_m;
   const double x_lo = q_scene[RobotOffset(0)] + sep;
@@ -908,6 +899,7 @@ bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_sc
                           : gripping.size() == 1 ? "robot " + holders + " holds" : "robots " + holders + " hold") +
          " the bar: " +
          tally.Describe();
+  if (reasons) *reasons = tally.Describe();
   return false;
 }
 
@@ -923,13 +915,14 @@ bool Planner::DeriveTieInstructions() {
     return h;
   };
   // The scene of a tie: the holding robots on their grips, the others at home.
-  auto reachable = [&](const model::TiePoint& tie, int released, std::string* why) {
+  auto reachable = [&](const model::TiePoint& tie, int released, std::string* why,
+                       std::string* reasons = nullptr) {
     const std::vector<int> holding = holding_of(released);
     CellQ q = cell_.home();
     for (int r : holding) q.segment<kRobotDof>(RobotOffset(r)) = q_place_.segment<kRobotDof>(RobotOffset(r));
     CellQ q_app;
     std::vector<Waypoint> in_path;
-    if (!FindTieConfiguration(tie, q, holding, q_app, in_path, why)) return false;
+    if (!FindTieConfiguration(tie, q, holding, q_app, in_path, why, reasons)) return false;
     found_ties_[tie.id.value()].push_back({holding, q, q_app, std::move(in_path)});
     return true;
   };
@@ -966,14 +959,14 @@ bool Planner::DeriveTieInstructions() {
       }
       if (w == "cancelled") return false;
     }
-    std::string why_alone;  // with both placing robots released: robot 2 alone
+    std::string why_alone, alone_reasons;  // with both placing robots released: robot 2 alone
     if (found < 0 && given[i] != 3) {
-      if (reachable(ties_[i], 3, &why_alone)) found = 3;
+      if (reachable(ties_[i], 3, &why_alone, &alone_reasons)) found = 3;
       if (why_alone == "cancelled") return false;
     }
     if (found < 0) {
       plan_.failed_tie = ties_[i].id;
-      const std::string alone = why_alone.empty() ? "" : "; with both released: " + why_alone.substr(why_alone.find(": ") + 2);
+      const std::string alone = alone_reasons.empty() ? "" : "; with both released: " + alone_reasons;
       return Fail(PlanStatus::kNoTieConfiguration,
                   why + " (nor with robot 1, robot 3 or both of them released" + alone + ")");
     }
@@ -1237,6 +1230,12 @@ Eigen::Vector3d Planner::ComfortableGantry(int r, const Eigen::Vector3d& g_now,
 bool Planner::PlanTransport() {
   // §5.4: depth-first search along the rebar path with mode-3 interpolation between waypoints,
   // a fixed number of gantry samples per waypoint, backtracking.
+  // Candidates at each waypoint: 0 follows the grips, 1 the arms at a comfortable reach, then
+  // random samples. (The comfortable reach for straight bars only: measured on rc4's mats;
+  // rc4's U-bar C-11 lost its transport with it.)
+  const int reach_candidate =
+      p_.transport.comfortable_reach > 0.0 && rebar_->shape == model::ShapeKind::kStraight ? 1 : -1;
+  const int num_candidates = p_.transport.samples_per_waypoint + (reach_candidate > 0 ? 1 : 0);
   const std::vector<RigidTransform>& X = rebar_path_.X_CellBar;
   const int K = static_cast<int>(X.size()) - 1;
   const BarScene carry{{0, 2}, true, nullptr};
@@ -1269,11 +1268,6 @@ bool Planner::PlanTransport() {
     deepest = std::max(deepest, k);
     const Waypoint w = path.back();
     const RigidTransform& X_next = X[static_cast<std::size_t>(k) + 1];
-    // Candidates: 0 follows the grips, 1 the arms at a comfortable reach, then random samples.
-    // (Straight bars only: measured on rc4's mats; rc4's U-bar C-11 lost its transport with it.)
-    const int reach_candidate =
-        p_.transport.comfortable_reach > 0.0 && rebar_->shape == model::ShapeKind::kStraight ? 1 : -1;
-    const int num_candidates = p_.transport.samples_per_waypoint + (reach_candidate > 0 ? 1 : 0);
     for (int c = 0; c <= num_candidates; ++c) {
       std::vector<CarryGrip> grips;
       bool sampled = true;

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "api/job_runner.h"
+#include "core/formats/cell_json.h"
 #include "api/service.h"
 #include "server/server.h"
 #include "server/worker_pool.h"
@@ -192,12 +193,14 @@ int main(int argc, char** argv) {
   options.access_log = log;
 
   if (!cell_path.empty()) {
-    std::ifstream in(cell_path, std::ios::binary);
-    if (!in) {
-      std::fprintf(stderr, "rebarcell-server: cannot read cell description %s\n", cell_path.c_str());
+    // Its "extends" resolved: the server serves and plans in the whole cell.
+    formats::CellFileText cell = formats::ReadCellFileText(cell_path);
+    if (!cell.text) {
+      std::fprintf(stderr, "rebarcell-server: cannot read cell description %s:\n", cell_path.c_str());
+      for (const auto& p : cell.problems) std::fprintf(stderr, "  %s: %s\n", p.where.c_str(), p.message.c_str());
       return 1;
     }
-    service_options.cell_document.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    service_options.cell_document = std::move(*cell.text);
   }
   auto store = OpenStore(db);
   if (auto requeued = store->RequeueRunningJobs()) {

@@ -212,11 +212,13 @@ int RunExport(const Args& args) {
       files.emplace_back("program.json", formats::WriteProgramJson(*built.program));
       files.emplace_back("README.md", kProgramReadme);
     } else {
-      const std::optional<std::string> cell_text = ReadAll(cell_path, why);
-      if (!cell_text) {
-        std::fprintf(stderr, "rebarcell export: %s\n", why.c_str());
+      const formats::CellFileText cell_file = formats::ReadCellFileText(cell_path);
+      if (!cell_file.text) {
+        std::fprintf(stderr, "rebarcell export: the cell file %s cannot be read:\n", cell_path.c_str());
+        PrintProblems(cell_path, cell_file.problems);
         return 1;
       }
+      const std::optional<std::string>& cell_text = cell_file.text;
       formats::CellReadResult cell_read = formats::ReadCellJson(*cell_text);
       if (!cell_read.cell) {
         std::fprintf(stderr, "rebarcell export: the cell file %s is invalid:\n",

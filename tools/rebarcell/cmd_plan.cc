@@ -363,7 +363,7 @@ int RunPlan(const Args& args) {
   if (!cage) return 1;
   const std::string cage_name = cage->name;
   const std::string cage_hash = SourceHash(cage_arg, model::IsGeneratedCageName(cage_arg) ? &*cage : nullptr);
-  const std::string cell_hash = SourceHash(cell_path, nullptr);
+  const std::string cell_hash = formats::FileContentHash(formats::ReadCellFileText(cell_path).text.value_or(""));
   planning::PlanningScene scene = planning::MakePlanningScene(cell, std::move(*cage));
   if (!scene.cage.supplementary || scene.cage.supplementary->installation_order.empty()) {
     // No sequence in the file (a BIM export): generate one (core/sequencing), as `rebarcell

@@ -1,5 +1,6 @@
 #include "core/formats/cell_json.h"
 
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -148,6 +149,76 @@ TEST(CellJsonTest, MissingFileIsAProblemAndLoadThrows) {
   EXPECT_FALSE(r.cell);
   ASSERT_EQ(r.problems.size(), 1u);
   EXPECT_THROW(LoadCellModel("/nonexistent/cell.json"), std::runtime_error);
+}
+
+// A directory of its own under gtest's temporary directory, removed afterwards.
+struct ScratchDir {
+  explicit ScratchDir(const std::string& name)
+      : path(std::filesystem::path(::testing::TempDir()) / ("cell_json_test_" + name)) {
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~ScratchDir() { std::filesystem::remove_all(path); }
+  std::string Write(const std::string& file, const std::string& text) const {
+    const std::string p = (path / file).string();
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+  std::filesystem::path path;
+};
+
+// "extends": the base cell with the file laid over it as a JSON merge patch; everything the
+// file does not name is the base's.
+TEST(CellJsonTest, ExtendsLaysTheFileOverItsBase) {
+  const ScratchDir dir("extends");
+  dir.Write("base.json", DefaultText());
+  const std::string child = dir.Write(
+      "child.json", R"({"extends": "base.json", "name": "tall", "gantry": {"travel": {"z_m": [1.25, 2.65]}}})");
+  const CellReadResult r = ReadCellJsonFile(child);
+  ASSERT_TRUE(r.cell.has_value()) << Dump(r);
+  EXPECT_EQ(r.cell->name, "tall");
+  for (const auto& robot : r.cell->robots) {
+    EXPECT_DOUBLE_EQ(robot.gantry.axes[2].upper, 2.65);
+    EXPECT_DOUBLE_EQ(robot.gantry.axes[2].lower, 1.25);
+    EXPECT_DOUBLE_EQ(robot.gantry.axes[0].upper, 5.6);  // the base's x travel
+  }
+  EXPECT_NEAR(r.cell->fixture.X_CellFixture.translation().y(), 3.05, 1e-15);
+  // The text a plan's cell hash is taken over: the whole resolved cell, so the hash changes with
+  // the base; a file that extends nothing is its own bytes.
+  const std::string before = *ReadCellFileText(child).text;
+  json base = Default();
+  base["fixture"]["pose"]["xyz_m"][1] = 3.1;
+  dir.Write("base.json", base.dump());
+  EXPECT_NE(*ReadCellFileText(child).text, before);
+  EXPECT_EQ(*ReadCellFileText(std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json").text, DefaultText());
+}
+
+TEST(CellJsonTest, ExtendsReportsAMissingBaseACycleAndTextWithoutAFile) {
+  const ScratchDir dir("extends_bad");
+  const CellReadResult missing = ReadCellJsonFile(dir.Write("a.json", R"({"extends": "nope.json"})"));
+  EXPECT_FALSE(missing.cell);
+  EXPECT_TRUE(HasProblem(missing, "/extends", "cannot open")) << Dump(missing);
+  dir.Write("b.json", R"({"extends": "c.json"})");
+  dir.Write("c.json", R"({"extends": "b.json"})");
+  const CellReadResult cycle = ReadCellJsonFile((dir.path / "b.json").string());
+  EXPECT_FALSE(cycle.cell);
+  EXPECT_TRUE(HasProblem(cycle, "/extends", "a cycle?")) << Dump(cycle);
+  const CellReadResult text = ReadCellJson(R"({"extends": "default.json"})");
+  EXPECT_TRUE(HasProblem(text, "/extends", "only when the cell is read from a file")) << Dump(text);
+}
+
+// cells/beam-jig.json (rc1 on its jig) is the default cell with a higher gantry z travel.
+TEST(CellJsonTest, BeamJigCellIsTheDefaultWithAHigherGantry) {
+  const CellReadResult jig = ReadCellJsonFile(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json");
+  ASSERT_TRUE(jig.cell.has_value()) << Dump(jig);
+  const CellReadResult def = ReadCellJson(DefaultText());
+  ASSERT_TRUE(def.cell.has_value());
+  EXPECT_EQ(jig.cell->name, "beam-jig");
+  for (std::size_t r = 0; r < jig.cell->robots.size(); ++r) {
+    EXPECT_DOUBLE_EQ(jig.cell->robots[r].gantry.axes[2].upper, 2.65);
+    EXPECT_DOUBLE_EQ(def.cell->robots[r].gantry.axes[2].upper, 2.05);
+    EXPECT_EQ(jig.cell->robots[r].home, def.cell->robots[r].home);
+  }
 }
 
 }  // namespace

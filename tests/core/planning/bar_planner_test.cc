@@ -16,6 +16,7 @@
 namespace rebarcell::planning {
 namespace {
 
+using testing::BarLabelled;
 using testing::ReferenceScene;
 
 // Seed 1: B-52 plans with 4 of the seeds 1..6 (3 and 5: no transport path); retrying a
@@ -33,16 +34,7 @@ BarPlan Plan(const PlanningScene& scene, model::RebarId bar, std::uint64_t seed,
 // A bar of rc6 that plans and verifies today: B-52, a top-layer transverse bar (order 71 of
 // 224). Most other rc6 bars do not plan yet (see docs/planner.md, "What does not plan yet");
 // the benchmark reports the success rate over the whole cage.
-// The bar of `scene` labelled `label` (a failure and bar #0 when there is none).
-model::RebarId BarLabelled(const PlanningScene& scene, const std::string& label) {
-  for (const model::Rebar& b : scene.cage.bars) {
-    if (b.label() == label) return b.id;
-  }
-  ADD_FAILURE() << scene.cage.name << " has no bar " << label;
-  return model::RebarId(0);
-}
-
-model::RebarId PlannableBar(const PlanningScene& scene) { return BarLabelled(scene, "B-52"); }
+model::RebarId PlannableBar(const PlanningScene& scene) { return BarLabelled(scene, "B-52").id; }
 
 TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
   const PlanningScene& scene = ReferenceScene("rc6");
@@ -73,7 +65,7 @@ TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
       formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json"));
   const PlanningScene scene = MakePlanningScene(cell, model::GenerateReferenceCage("rc1", "jig"));
   collision::QueryContext ctx(*scene.world);
-  const BarPlan plan = Plan(scene, BarLabelled(scene, "D-4"), kSeed, ctx);
+  const BarPlan plan = Plan(scene, BarLabelled(scene, "D-4").id, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
   const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
   EXPECT_TRUE(v.ok) << DescribeVerdict(v);
@@ -90,6 +82,29 @@ TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
   EXPECT_EQ(from_below.size(), 2u);
 }
 
+// rc1 on the table (docs/decisions.md, "rc1 cannot be built in this cell"): stirrup D-13's
+// ties with the bottom bars (group A) have no open side, and robot 2 cannot reach the first of
+// them (seed 1: the corner bar A-1) even alone. The failure names that tie and says why robot 2 alone
+// fails (the reason a person can act on), not only why it fails beside the placing robots.
+TEST(BarPlannerTest, Rc1OnTheTableSaysWhyRobot2AloneCannotReachABottomTie) {
+  const PlanningScene& scene = ReferenceScene("rc1");
+  collision::QueryContext ctx(*scene.world);
+  const BarPlan plan = Plan(scene, BarLabelled(scene, "D-13").id, kSeed, ctx);
+  ASSERT_EQ(plan.status, PlanStatus::kNoTieConfiguration) << plan.message;
+  ASSERT_TRUE(plan.failed_tie.has_value());
+  const model::TiePoint* tie = nullptr;
+  for (const model::TiePoint& t : scene.cage.supplementary->ties) {
+    if (t.id == *plan.failed_tie) tie = &t;
+  }
+  ASSERT_NE(tie, nullptr);
+  EXPECT_EQ(scene.cage.FindBar(tie->bar_a)->group, "A");
+  const std::size_t alone = plan.message.find("; with both released: ");
+  ASSERT_NE(alone, std::string::npos) << plan.message;
+  EXPECT_NE(plan.message.find("IK solutions in collision at the tie", alone), std::string::npos) << plan.message;
+  // The tally alone, not the whole sentence again.
+  EXPECT_EQ(plan.message.find("no configuration of robot 2", alone), std::string::npos) << plan.message;
+}
+
 // B-38 lies at the end of rc6 next to robot 1's home: robot 3 grips it less than two gantry
 // separations right of robot 1's home x. In the de-construction robot 1 must return to its grip
 // first (with robot 3 first, the middle robot had no room: "the goal configuration is not
@@ -97,9 +112,8 @@ TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
 TEST(BarPlannerTest, Rc6BarB38NearRobot1sHomePlansAndVerifies) {
   const PlanningScene& scene = ReferenceScene("rc6");
   collision::QueryContext ctx(*scene.world);
-  const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, "B-38"));
-  ASSERT_NE(bar, nullptr);
-  const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
+  const model::Rebar& bar = BarLabelled(scene, "B-38");
+  const BarPlan plan = Plan(scene, bar.id, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
   const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
   EXPECT_TRUE(v.ok) << DescribeVerdict(v);
@@ -112,14 +126,13 @@ TEST(BarPlannerTest, Rc6BarB38NearRobot1sHomePlansAndVerifies) {
 TEST(BarPlannerTest, Rc6BarB10ReleasesRobot3EarlierThanInstructedToReachATie) {
   const PlanningScene& scene = ReferenceScene("rc6");
   collision::QueryContext ctx(*scene.world);
-  const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, "B-10"));
-  ASSERT_NE(bar, nullptr);
+  const model::Rebar& bar = BarLabelled(scene, "B-10");
   const model::TieInstruction* instr = nullptr;
   for (const auto& ti : scene.cage.supplementary->tie_instructions) {
-    if (ti.bar == bar->id) instr = &ti;
+    if (ti.bar == bar.id) instr = &ti;
   }
   ASSERT_NE(instr, nullptr);
-  const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
+  const BarPlan plan = Plan(scene, bar.id, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
   const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
   EXPECT_TRUE(v.ok) << DescribeVerdict(v);
@@ -151,14 +164,14 @@ TEST(BarPlannerTest, Rc6BarB10ReleasesRobot3EarlierThanInstructedToReachATie) {
   // release before the first tie; the verifier names both.
   model::Cage reordered = scene.cage;
   for (auto& ti : reordered.supplementary->tie_instructions) {
-    if (ti.bar == bar->id) std::reverse(ti.tie_order.begin(), ti.tie_order.end());
+    if (ti.bar == bar.id) std::reverse(ti.tie_order.begin(), ti.tie_order.end());
   }
   const Verdict v2 = VerifyBarPlan(*scene.cell, *scene.world, ctx, reordered, plan);
   EXPECT_FALSE(v2.ok);
   EXPECT_NE(DescribeVerdict(v2).find("out of the tie order"), std::string::npos) << DescribeVerdict(v2);
   model::Cage early = scene.cage;
   for (auto& ti : early.supplementary->tie_instructions) {
-    if (ti.bar == bar->id) ti.releases = {{ti.tie_order.front(), 0}};
+    if (ti.bar == bar.id) ti.releases = {{ti.tie_order.front(), 0}};
   }
   const Verdict v3 = VerifyBarPlan(*scene.cell, *scene.world, ctx, early, plan);
   EXPECT_FALSE(v3.ok);
@@ -175,10 +188,9 @@ TEST(BarPlannerTest, Rc4UBarsC11C25C30PlanAndVerify) {
   const PlanningScene& scene = ReferenceScene("rc4");
   collision::QueryContext ctx(*scene.world);
   for (const char* label : {"C-11", "C-25", "C-30"}) {
-    const model::Rebar* bar = scene.cage.FindBar(BarLabelled(scene, label));
-    ASSERT_NE(bar, nullptr);
-    ASSERT_EQ(bar->shape, model::ShapeKind::kU);
-    const BarPlan plan = Plan(scene, bar->id, kSeed, ctx);
+    const model::Rebar& bar = BarLabelled(scene, label);
+    ASSERT_EQ(bar.shape, model::ShapeKind::kU);
+    const BarPlan plan = Plan(scene, bar.id, kSeed, ctx);
     ASSERT_TRUE(plan.ok()) << label << ": " << plan.message;
     const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
     EXPECT_TRUE(v.ok) << label << ": " << DescribeVerdict(v);
@@ -187,7 +199,7 @@ TEST(BarPlannerTest, Rc4UBarsC11C25C30PlanAndVerify) {
     for (const Segment& s : plan.segments) {
       if (s.kind == SegmentKind::kTie && s.tie_contact && s.tie) made.insert(s.tie->value());
     }
-    const BarTaskResult task = MakeBarTask(scene.cage, bar->id);
+    const BarTaskResult task = MakeBarTask(scene.cage, bar.id);
     EXPECT_FALSE(task.task.ties.empty()) << label;
     EXPECT_EQ(made.size(), task.task.ties.size()) << label;
   }

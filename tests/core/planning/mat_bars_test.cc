@@ -12,23 +12,16 @@
 namespace rebarcell::planning {
 namespace {
 
+using testing::BarLabelled;
 using testing::ReferenceScene;
 
 constexpr std::uint64_t kSeed = 1;
-
-const model::Rebar& BarMarked(const PlanningScene& scene, const std::string& mark) {
-  for (const model::Rebar& b : scene.cage.bars) {
-    if (b.mark == mark) return b;
-  }
-  ADD_FAILURE() << scene.cage.name << " has no bar " << mark;
-  return scene.cage.bars.front();
-}
 
 // Plans `mark` of `cage` with seed 1 and checks the plan with the independent verifier.
 void ExpectPlansAndVerifies(const std::string& cage, const std::string& mark) {
   const PlanningScene& scene = ReferenceScene(cage);
   collision::QueryContext ctx(*scene.world);
-  const model::Rebar& bar = BarMarked(scene, mark);
+  const model::Rebar& bar = BarLabelled(scene, mark);
   const BarTaskResult task = MakeBarTask(scene.cage, bar.id);
   ASSERT_TRUE(task.ok()) << (task.problems.empty() ? "" : task.problems.front());
   const BarPlan plan = PlanBarWithSeed(*scene.cell, *scene.world, ctx, scene.cage, task.task,
@@ -58,7 +51,7 @@ TEST(MatBarsTest, Rc4TopBarB8GrippedClearOfItsChairs) { ExpectPlansAndVerifies("
 // between them before the first release.
 TEST(MatBarsTest, Rc4TopBarB13HasTwoTiesBetweenTheGripsAndPlans) {
   const PlanningScene& scene = ReferenceScene("rc4");
-  const model::Rebar& bar = BarMarked(scene, "B-13");
+  const model::Rebar& bar = BarLabelled(scene, "B-13");
   const model::TieInstruction* instr = nullptr;
   for (const auto& ti : scene.cage.supplementary->tie_instructions) {
     if (ti.bar == bar.id) instr = &ti;

@@ -6,6 +6,8 @@
 #include <mutex>
 #include <string>
 
+#include <gtest/gtest.h>
+
 #include "core/formats/cell_json.h"
 #include "core/model/reference_cages.h"
 #include "core/planning/planning_scene.h"
@@ -30,6 +32,16 @@ inline const PlanningScene& ReferenceScene(const std::string& name) {
         MakePlanningScene(DefaultCell(), model::GenerateReferenceCage(name)));
   }
   return *s;
+}
+
+// The bar of `scene` labelled `label` (its mark, e.g. "B-52"); a test failure and the first
+// bar when there is none.
+inline const model::Rebar& BarLabelled(const PlanningScene& scene, const std::string& label) {
+  for (const model::Rebar& b : scene.cage.bars) {
+    if (b.label() == label) return b;
+  }
+  ADD_FAILURE() << scene.cage.name << " has no bar " << label;
+  return scene.cage.bars.front();
 }
 
 }  // namespace rebarcell::planning::testing

@@ -229,16 +229,23 @@ TEST(RebarPathTest, PushBetweenTwoBarsStopsWhenItStalls) {
   EXPECT_GT(pushes(dither), params.max_push_steps / 2);
 }
 
+// Centreline points of a U in its bar frame's yz plane: the web along z (0.41 m), both legs
+// 0.3 m along +y.
+std::vector<Eigen::Vector3d> UBarPoints() {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0));    // bottom leg
+  for (int i = 0; i <= 41; ++i) pts.push_back(Eigen::Vector3d(0, 0, 0.01 * i));    // web
+  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0.41)); // top leg
+  return pts;
+}
+
 // A U-bar standing in the cell's yz plane (web vertical, legs along +y), gripped on its web
 // from outside, robot 1 on the upper grip. The fixture lays the web along x; of the candidates
 // that point the grips down, only those keeping robot 1's grip left of robot 3's are usable
 // (the robots cannot pass each other on the rails). Swapping which grip robot 1 holds swaps
 // the pose.
 TEST(RebarPathTest, FixturePoseKeepsRobot1sGripLeftOfRobot3s) {
-  std::vector<Eigen::Vector3d> pts;
-  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0));    // bottom leg
-  for (int i = 0; i <= 41; ++i) pts.push_back(Eigen::Vector3d(0, 0, 0.01 * i));    // web
-  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0.41)); // top leg
+  const std::vector<Eigen::Vector3d> pts = UBarPoints();
   const RigidTransform X_placed(Eigen::Vector3d(2.1, 1.0, 0.5));
   const RigidTransform X_fix(Eigen::Vector3d(2.8, 3.05, 0.95));
   const std::vector<Eigen::Vector3d> grip_z = {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY()};
@@ -257,10 +264,7 @@ TEST(RebarPathTest, FixturePoseKeepsRobot1sGripLeftOfRobot3s) {
 // down with the grips 0.3 m above the fixture (above the shoulders of the hanging arms), the U
 // lies flat on the fixture, gripped from the side at the fixture's height, robot 1 still left.
 TEST(RebarPathTest, FixturePoseLaysAUFlatWhenTheGripsComeFirst) {
-  std::vector<Eigen::Vector3d> pts;
-  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0));
-  for (int i = 0; i <= 41; ++i) pts.push_back(Eigen::Vector3d(0, 0, 0.01 * i));
-  for (int i = 0; i <= 30; ++i) pts.push_back(Eigen::Vector3d(0, 0.01 * i, 0.41));
+  const std::vector<Eigen::Vector3d> pts = UBarPoints();
   const RigidTransform X_placed(Eigen::Vector3d(2.1, 1.0, 0.5));
   const RigidTransform X_fix(Eigen::Vector3d(2.8, 3.05, 0.95));
   const std::vector<Eigen::Vector3d> grip_z = {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY()};
