@@ -516,9 +516,12 @@ CellReadResult ReadCellJson(std::string_view text) {
         const json& ro = (*rs)[r];
         const std::string pr = Child("/robots", r);
         if (!rd.IsObject(ro, pr)) continue;
-        rd.CheckKeys(ro, pr, {"name", "role", "arm", "tool", "home"});
+        rd.CheckKeys(ro, pr, {"name", "role", "arm", "tool", "home", "gantry_to_base"});
         auto& robot = cell.robots[r];
         robot.gantry = gantry;
+        // A robot may be mounted turned on its gantry (robot 3 faces robot 1): its own
+        // gantry_to_base replaces the gantry's.
+        if (ro.contains("gantry_to_base")) rd.Pose(ro, "gantry_to_base", pr, robot.gantry.X_GantryBase);
         rd.String(ro, "name", pr, robot.name);
         std::string role, arm_name, tool_name;
         if (rd.String(ro, "role", pr, role)) {

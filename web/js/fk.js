@@ -75,7 +75,8 @@ export function prepareCell(cell) {
       joints: arm.joints.map((j) => ({ origin: pose(j.origin), axis: j.axis })),
       link6ToTool0: pose(arm.link_6_to_tool0),
       tool0ToTcp: pose(tool.tcp),
-      gantryToBase: pose(cell.gantry.gantry_to_base),
+      // A robot may have its own mount (robot 3 faces robot 1); else the gantry's.
+      gantryToBase: pose(r.gantry_to_base ?? cell.gantry.gantry_to_base),
       arm,
       tool,
     };

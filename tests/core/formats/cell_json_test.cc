@@ -51,9 +51,30 @@ TEST(CellJsonTest, DefaultCellReadsWithoutProblems) {
   EXPECT_EQ(r.cell->robots[0].gantry.boxes.size(), 2u);
   EXPECT_EQ(r.cell->fixture.supports.size(), 6u);
   EXPECT_NEAR(r.cell->fixture.X_CellFixture.translation().y(), 3.05, 1e-15);
-  // gantry_to_base is 180 deg about x.
+  // gantry_to_base is 180 deg about x (the arms hang); robot 3 is turned 180 deg about z on
+  // top of that, so that it faces robot 1 (its base x along -x of the cell).
+  EXPECT_NEAR(r.cell->robots[0].gantry.X_GantryBase.rotation()(2, 2), -1.0, 1e-15);
+  EXPECT_NEAR(r.cell->robots[0].gantry.X_GantryBase.rotation()(0, 0), 1.0, 1e-15);
+  EXPECT_NEAR(r.cell->robots[1].gantry.X_GantryBase.rotation()(0, 0), 1.0, 1e-15);
   EXPECT_NEAR(r.cell->robots[2].gantry.X_GantryBase.rotation()(2, 2), -1.0, 1e-15);
+  EXPECT_NEAR(r.cell->robots[2].gantry.X_GantryBase.rotation()(0, 0), -1.0, 1e-15);
   EXPECT_FALSE(r.cell->self_collision_skip.empty());
+}
+
+// A robot's own gantry_to_base replaces the gantry's for that robot only; a bad one is reported
+// at its pointer.
+TEST(CellJsonTest, ARobotsOwnMountReplacesTheGantrysForThatRobot) {
+  json j = Default();
+  j["robots"][0]["gantry_to_base"] = {{"xyz_m", {0, 0, 0.1}}, {"rpy_deg", {180, 0, 90}}};
+  j["robots"][2].erase("gantry_to_base");
+  const CellReadResult r = ReadCellJson(j.dump());
+  ASSERT_TRUE(r.cell.has_value()) << Dump(r);
+  EXPECT_NEAR(r.cell->robots[0].gantry.X_GantryBase.translation().z(), 0.1, 1e-15);
+  EXPECT_NEAR(r.cell->robots[0].gantry.X_GantryBase.rotation()(1, 0), 1.0, 1e-12);  // base x = cell y
+  EXPECT_NEAR(r.cell->robots[2].gantry.X_GantryBase.rotation()(0, 0), 1.0, 1e-15);  // the gantry's
+  j["robots"][1]["gantry_to_base"] = {{"xyz_m", {0, 0}}, {"rpy_deg", {180, 0, 0}}};
+  EXPECT_TRUE(HasProblem(ReadCellJson(j.dump()), "/robots/1/gantry_to_base/xyz_m", ""))
+      << Dump(ReadCellJson(j.dump()));
 }
 
 TEST(CellJsonTest, SyntaxErrorIsOneProblemForTheFile) {

@@ -73,5 +73,19 @@ TEST(MatBarsTest, Rc4BottomBarA32ReachesTheFixtureWithTheArmsAtAComfortableReach
   ExpectPlansAndVerifies("rc4", "A-32");
 }
 
+// A-13 (bottom x-bar) and B-9 (top x-bar): the transport search exhausted its budget with
+// "robot 3 base vs robot 3 link_2", A-13 lowering into the fixture. Robot 3 stands right of its
+// grip, so it reaches towards -x; mounted like robot 1 (J1 = 0 along +x, J1 within ±170°) it
+// could do that only with the arm thrown back over its own base (J2 near its -100° limit), which
+// a bar carried high, the shoulder 0.2-0.35 m above the wrist, cannot keep off the base. The
+// default cell now mounts robot 3 turned 180° about z, facing robot 1 (docs/decisions.md,
+// "Mat bars (2026-12-14)").
+TEST(MatBarsTest, Rc4BarsA13AndB9ReachTheFixtureWithRobot3FacingRobot1) {
+  const PlanningScene& scene = ReferenceScene("rc4");
+  EXPECT_NEAR(scene.cell->X_CellBase(2, Eigen::Vector3d::Zero()).rotation()(0, 0), -1.0, 1e-12);
+  ExpectPlansAndVerifies("rc4", "A-13");
+  ExpectPlansAndVerifies("rc4", "B-9");
+}
+
 }  // namespace
 }  // namespace rebarcell::planning
