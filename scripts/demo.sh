@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# ./run demo [mini|rc1..rc6]: the whole path on one machine (docs/cell-simulator.md, "The demo").
+# ./run demo [mini|rc1..rc6|rc1-jig]: the whole path on one machine (docs/cell-simulator.md, "The demo").
 #   rebarcell-server on 127.0.0.1:8080 (embedded SQLite under ./var/), demo tokens (printed),
 #   a generated cage (`mini`, the 7-bar mat that plans completely, by default; `./run demo rc1`,
-#   `./run demo rc6` for the reference cages) uploaded, planned by the real planner, approved when
+#   `./run demo rc6` for the reference cages; `rc1-jig`, rc1 raised on its beam jig, is planned in
+#   cells/beam-jig.json, see docs/decisions.md "rc1 on a beam jig") uploaded, planned by the real planner, approved when
 #   the plan verifies, and rebarcell-cell building it; the dashboard shows it bar by bar. Ctrl-C
 #   stops everything.
 # When the plan does not verify completely, the demo says so (which bars failed and why, from the
@@ -20,13 +21,23 @@ OUT=$BUILD/demo
 say() { printf 'demo: %s\n' "$*"; }
 die() { printf 'demo: %s\n' "$*" >&2; exit 1; }
 
-case $CAGE in mini | rc[1-6]) ;; *) die "usage: ./run demo [mini|rc1..rc6] (got '$CAGE')" ;; esac
+# The cage to generate, its variant, and the cell the server plans in.
+GENERATE=(cage generate "$CAGE")
+CELL_FILE=cells/default.json
+case $CAGE in
+  mini | rc[1-6]) ;;
+  rc1-jig)
+    GENERATE=(cage generate rc1 --variant jig)
+    CELL_FILE=cells/beam-jig.json
+    ;;
+  *) die "usage: ./run demo [mini|rc1..rc6|rc1-jig] (got '$CAGE')" ;;
+esac
 for b in rebarcell rebarcell-server rebarcell-cell; do [[ -x $BIN/$b ]] || die "$BIN/$b is not built (./run build)"; done
 command -v jq > /dev/null || die "jq is missing (./run setup installs it)"
 command -v curl > /dev/null || die "curl is missing (./run setup installs it)"
 
 mkdir -p var "$OUT"
-"$BIN/rebarcell" cage generate "$CAGE" -o "$OUT/$CAGE.json"
+"$BIN/rebarcell" "${GENERATE[@]}" -o "$OUT/$CAGE.json"
 "$BIN/rebarcell" cage info "$OUT/$CAGE.json"
 
 DB=var/demo.db
@@ -47,7 +58,7 @@ stop() {
 }
 trap stop EXIT INT TERM
 
-"$BIN/rebarcell-server" --db "$DB" --port "$PORT" --web web --workers 1 --port-file "$OUT/port" \
+"$BIN/rebarcell-server" --db "$DB" --port "$PORT" --web web --workers 1 --cell "$CELL_FILE" --port-file "$OUT/port" \
   > "$OUT/server.log" 2>&1 &
 SERVER=$!
 for _ in $(seq 100); do [[ -f $OUT/port ]] && break; sleep 0.1; done
