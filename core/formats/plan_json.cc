@@ -51,22 +51,57 @@ void WriteSegment(Writer& w, const PlanJsonSegment& s) {
   if (s.dwell_waypoint) w.Int(*s.dwell_waypoint); else w.Null();
   w.Key("dwell_s");
   w.Number(s.dwell_s);
-  w.Key("waypoints");
+  // The waypoints as columns: times, the configuration at the first waypoint, the joints that
+  // leave it somewhere in the segment and their values at every waypoint, and the bar's pose
+  // (once when it stays put, which it does while it lies in the fixture or in its place).
+  const std::vector<PlanJsonWaypoint>& wps = s.waypoints;
+  w.Key("t_s");
   w.Raw("[");
-  for (std::size_t i = 0; i < s.waypoints.size(); ++i) {
-    const PlanJsonWaypoint& p = s.waypoints[i];
+  for (std::size_t i = 0; i < wps.size(); ++i) {
     if (i) w.Raw(",");
-    w.Raw("{");
-    w.Key("t_s", true);
-    w.Number(p.t_s);
-    w.Key("q");
+    w.Number(wps[i].t_s);
+  }
+  w.Raw("]");
+  std::vector<int> moving;
+  for (int j = 0; j < kCellDof && !wps.empty(); ++j) {
+    for (const PlanJsonWaypoint& p : wps) {
+      if (p.q[j] != wps.front().q[j]) {
+        moving.push_back(j);
+        break;
+      }
+    }
+  }
+  w.Key("q_first");
+  if (wps.empty()) {
+    w.Null();
+  } else {
     w.Raw("[");
     for (int j = 0; j < kCellDof; ++j) {
       if (j) w.Raw(",");
-      w.Number(p.q[j]);
+      w.Number(wps.front().q[j]);
     }
     w.Raw("]");
-    w.Key("bar");
+  }
+  w.Key("moving");
+  w.Raw("[");
+  for (std::size_t k = 0; k < moving.size(); ++k) {
+    if (k) w.Raw(",");
+    w.Int(moving[k]);
+  }
+  w.Raw("]");
+  w.Key("q_moving");
+  w.Raw("[");
+  for (std::size_t i = 0; i < wps.size(); ++i) {
+    if (i) w.Raw(",");
+    w.Raw("[");
+    for (std::size_t k = 0; k < moving.size(); ++k) {
+      if (k) w.Raw(",");
+      w.Number(wps[i].q[moving[k]]);
+    }
+    w.Raw("]");
+  }
+  w.Raw("]");
+  auto pose = [&w](const PlanJsonWaypoint& p) {
     w.Raw("{");
     w.Key("xyz_m", true);
     w.Raw("[");
@@ -81,9 +116,24 @@ void WriteSegment(Writer& w, const PlanJsonSegment& s) {
       if (j) w.Raw(",");
       w.Number(p.bar_quat_wxyz[j]);
     }
-    w.Raw("]}}");
+    w.Raw("]}");
+  };
+  const bool bar_still =
+      !wps.empty() && std::all_of(wps.begin(), wps.end(), [&](const PlanJsonWaypoint& p) {
+        return p.bar_xyz_m == wps.front().bar_xyz_m && p.bar_quat_wxyz == wps.front().bar_quat_wxyz;
+      });
+  w.Key("bar");
+  if (bar_still) {
+    pose(wps.front());
+  } else {
+    w.Raw("[");
+    for (std::size_t i = 0; i < wps.size(); ++i) {
+      if (i) w.Raw(",");
+      pose(wps[i]);
+    }
+    w.Raw("]");
   }
-  w.Raw("]}");
+  w.Raw("}");
 }
 
 void WriteBar(Writer& w, const PlanJsonBar& b) {
@@ -188,8 +238,139 @@ std::string HashedPrefix(const PlanDocument& doc) {
 
 constexpr std::int64_t kMaxId = (std::int64_t{1} << 53);
 
-void ReadSegment(Reader& r, const json& js, const std::string& ptr, PlanJsonSegment& s,
-                 double& t_prev) {
+// Sets s.dwell_waypoint from `dwell` when it indexes one of the segment's `n` waypoints.
+void SetDwell(Reader& r, const std::string& ptr, const std::optional<std::int64_t>& dwell,
+              std::size_t n, PlanJsonSegment& s) {
+  if (!dwell) return;
+  if (*dwell >= static_cast<std::int64_t>(n)) {
+    r.Error(ptr + "/dwell_waypoint", "index " + std::to_string(*dwell) + " but the segment has " +
+                                         std::to_string(n) + " waypoints");
+  } else {
+    s.dwell_waypoint = static_cast<int>(*dwell);
+  }
+}
+
+// A bar pose object {"xyz_m": [3], "quat_wxyz": [4], unit}.
+void ReadPose(Reader& r, const json* bar, const std::string& p, PlanJsonWaypoint& w) {
+  if (!r.Object(bar, p)) return;
+  r.Numbers(*bar, p, "xyz_m", 3, w.bar_xyz_m);
+  const std::size_t before_q = r.problems.size();
+  r.Numbers(*bar, p, "quat_wxyz", 4, w.bar_quat_wxyz);
+  if (r.problems.size() == before_q && std::abs(w.bar_quat_wxyz.norm() - 1.0) > 1e-6) {
+    r.Error(p + "/quat_wxyz", "quaternion norm " + json(w.bar_quat_wxyz.norm()).dump() +
+                                  " is not 1 within 1e-6");
+  }
+}
+
+// Version 1: "waypoints": [{"t_s", "q": [27], "bar": pose}, ...].
+void ReadWaypointsV1(Reader& r, const json& js, const std::string& ptr, PlanJsonSegment& s,
+                     const std::optional<std::int64_t>& dwell) {
+  const json* wps = r.Member(js, ptr, "waypoints");
+  const std::string wptr = ptr + "/waypoints";
+  if (!r.Array(wps, wptr)) return;
+  SetDwell(r, ptr, dwell, wps->size(), s);
+  s.waypoints.resize(wps->size());
+  for (std::size_t i = 0; i < wps->size(); ++i) {
+    const json& jw = (*wps)[i];
+    const std::string p = wptr + "/" + std::to_string(i);
+    if (!r.Object(&jw, p)) continue;
+    PlanJsonWaypoint& w = s.waypoints[i];
+    r.Number(jw, p, "t_s", w.t_s, 0.0);
+    r.Numbers(jw, p, "q", kCellDof, w.q);
+    ReadPose(r, r.Member(jw, p, "bar"), p + "/bar", w);
+  }
+}
+
+// Version 2: "t_s": [n], "q_first": [27] (null when n = 0), "moving": [joint indices,
+// ascending], "q_moving": [n rows of |moving| numbers], "bar": pose or [n poses].
+void ReadWaypointsV2(Reader& r, const json& js, const std::string& ptr, PlanJsonSegment& s,
+                     const std::optional<std::int64_t>& dwell) {
+  const json* times = r.Member(js, ptr, "t_s");
+  if (!r.Array(times, ptr + "/t_s")) return;
+  const std::size_t n = times->size();
+  SetDwell(r, ptr, dwell, n, s);
+  s.waypoints.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    r.NumberAt((*times)[i], ptr + "/t_s/" + std::to_string(i), s.waypoints[i].t_s, 0.0);
+  }
+  planning::CellQ first = planning::CellQ::Zero();
+  const json* jf = r.Member(js, ptr, "q_first");
+  if (jf && !(n == 0 && jf->is_null())) r.Numbers(js, ptr, "q_first", kCellDof, first);
+  std::vector<int> moving;
+  const json* jm = r.Member(js, ptr, "moving");
+  if (r.Array(jm, ptr + "/moving")) {
+    for (std::size_t k = 0; k < jm->size(); ++k) {
+      std::int64_t j = 0;
+      const std::string p = ptr + "/moving/" + std::to_string(k);
+      if (!r.IntAt((*jm)[k], p, j, 0, kCellDof - 1)) continue;
+      if (!moving.empty() && j <= moving.back()) {
+        r.Error(p, "joint indices must be strictly ascending");
+        continue;
+      }
+      moving.push_back(static_cast<int>(j));
+    }
+  }
+  for (PlanJsonWaypoint& w : s.waypoints) w.q = first;
+  const json* rows = r.Member(js, ptr, "q_moving");
+  const std::string rptr = ptr + "/q_moving";
+  if (r.Array(rows, rptr)) {
+    if (rows->size() != n) {
+      r.Error(rptr, "expected " + std::to_string(n) + " rows (one per time in t_s), got " +
+                        std::to_string(rows->size()));
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        const json& row = (*rows)[i];
+        const std::string p = rptr + "/" + std::to_string(i);
+        if (!r.Array(&row, p)) continue;
+        if (row.size() != moving.size()) {
+          r.Error(p, "expected " + std::to_string(moving.size()) + " numbers (one per moving joint), got " +
+                         std::to_string(row.size()));
+          continue;
+        }
+        for (std::size_t k = 0; k < moving.size(); ++k) {
+          r.NumberAt(row[k], p + "/" + std::to_string(k), s.waypoints[i].q[moving[k]]);
+        }
+      }
+    }
+  }
+  const json* bar = r.Member(js, ptr, "bar");
+  if (!bar) return;
+  if (bar->is_object()) {
+    if (n == 0) return r.Error(ptr + "/bar", "expected [] for a segment without waypoints");
+    PlanJsonWaypoint pose;
+    ReadPose(r, bar, ptr + "/bar", pose);
+    for (PlanJsonWaypoint& w : s.waypoints) {
+      w.bar_xyz_m = pose.bar_xyz_m;
+      w.bar_quat_wxyz = pose.bar_quat_wxyz;
+    }
+  } else if (bar->is_array()) {
+    if (bar->size() != n) {
+      return r.Error(ptr + "/bar", "expected " + std::to_string(n) + " poses (one per time in t_s), got " +
+                                       std::to_string(bar->size()));
+    }
+    for (std::size_t i = 0; i < n; ++i) ReadPose(r, &(*bar)[i], ptr + "/bar/" + std::to_string(i), s.waypoints[i]);
+  } else {
+    r.Error(ptr + "/bar", "expected a pose object or an array of poses");
+  }
+}
+
+// Within a bar the times never decrease (plus the dwell after the dwell waypoint).
+void CheckTimes(Reader& r, const std::string& ptr, int version, const PlanJsonSegment& s,
+                double& t_prev) {
+  for (std::size_t i = 0; i < s.waypoints.size(); ++i) {
+    const double t = s.waypoints[i].t_s;
+    if (t < t_prev) {
+      const std::string at = version == 1 ? ptr + "/waypoints/" + std::to_string(i) + "/t_s"
+                                          : ptr + "/t_s/" + std::to_string(i);
+      r.Error(at, "time " + json(t).dump() + " s is before the previous " +
+                                                    "waypoint's end " + json(t_prev).dump() + " s");
+    }
+    t_prev = t + (s.dwell_waypoint && *s.dwell_waypoint == static_cast<int>(i) ? s.dwell_s : 0.0);
+  }
+}
+
+void ReadSegment(Reader& r, const json& js, const std::string& ptr, int version,
+                 PlanJsonSegment& s, double& t_prev) {
   if (!r.Object(&js, ptr)) return;
   r.EnumValue(js, ptr, "kind", planning::SegmentKind::kHome, s.kind);
   r.EnumValue(js, ptr, "motion", planning::MotionKind::kFreeSpace, s.motion);
@@ -214,47 +395,15 @@ void ReadSegment(Reader& r, const json& js, const std::string& ptr, PlanJsonSegm
   std::optional<std::int64_t> dwell;
   r.OptInt(js, ptr, "dwell_waypoint", dwell, 0, kMaxId);
   r.Number(js, ptr, "dwell_s", s.dwell_s, 0.0);
-  const json* wps = r.Member(js, ptr, "waypoints");
-  const std::string wptr = ptr + "/waypoints";
-  if (!r.Array(wps, wptr)) return;
-  if (dwell) {
-    if (*dwell >= static_cast<std::int64_t>(wps->size())) {
-      r.Error(ptr + "/dwell_waypoint", "index " + std::to_string(*dwell) + " but the segment has " +
-                                           std::to_string(wps->size()) + " waypoints");
-    } else {
-      s.dwell_waypoint = static_cast<int>(*dwell);
-    }
+  if (version == 1) {
+    ReadWaypointsV1(r, js, ptr, s, dwell);
+  } else {
+    ReadWaypointsV2(r, js, ptr, s, dwell);
   }
-  s.waypoints.resize(wps->size());
-  for (std::size_t i = 0; i < wps->size(); ++i) {
-    const json& jw = (*wps)[i];
-    const std::string p = wptr + "/" + std::to_string(i);
-    if (!r.Object(&jw, p)) continue;
-    PlanJsonWaypoint& w = s.waypoints[i];
-    const std::size_t before = r.problems.size();
-    r.Number(jw, p, "t_s", w.t_s, 0.0);
-    if (r.problems.size() == before) {
-      if (w.t_s < t_prev) {
-        r.Error(p + "/t_s", "time " + json(w.t_s).dump() + " s is before the previous " +
-                                "waypoint's end " + json(t_prev).dump() + " s");
-      }
-      t_prev = w.t_s + (s.dwell_waypoint && *s.dwell_waypoint == static_cast<int>(i) ? s.dwell_s
-                                                                                      : 0.0);
-    }
-    r.Numbers(jw, p, "q", kCellDof, w.q);
-    const json* bar = r.Member(jw, p, "bar");
-    if (!r.Object(bar, p + "/bar")) continue;
-    r.Numbers(*bar, p + "/bar", "xyz_m", 3, w.bar_xyz_m);
-    const std::size_t before_q = r.problems.size();
-    r.Numbers(*bar, p + "/bar", "quat_wxyz", 4, w.bar_quat_wxyz);
-    if (r.problems.size() == before_q && std::abs(w.bar_quat_wxyz.norm() - 1.0) > 1e-6) {
-      r.Error(p + "/bar/quat_wxyz", "quaternion norm " + json(w.bar_quat_wxyz.norm()).dump() +
-                                        " is not 1 within 1e-6");
-    }
-  }
+  CheckTimes(r, ptr, version, s, t_prev);
 }
 
-void ReadBar(Reader& r, const json& jb, const std::string& ptr, PlanJsonBar& b) {
+void ReadBar(Reader& r, const json& jb, const std::string& ptr, int version, PlanJsonBar& b) {
   if (!r.Object(&jb, ptr)) return;
   std::int64_t id = 0;
   r.Int(jb, ptr, "bar_id", id, 0, kMaxId);
@@ -277,7 +426,8 @@ void ReadBar(Reader& r, const json& jb, const std::string& ptr, PlanJsonBar& b) 
     b.segments.resize(segs->size());
     double t_prev = 0.0;
     for (std::size_t i = 0; i < segs->size(); ++i) {
-      ReadSegment(r, (*segs)[i], ptr + "/segments/" + std::to_string(i), b.segments[i], t_prev);
+      ReadSegment(r, (*segs)[i], ptr + "/segments/" + std::to_string(i), version, b.segments[i],
+                  t_prev);
     }
   }
   const json* ties = r.Member(jb, ptr, "tie_events");
@@ -457,9 +607,12 @@ PlanReadResult ReadPlanJson(std::string_view text) {
   std::int64_t version = 0;
   const std::size_t before_version = r.problems.size();
   r.Int(root, "", "version", version, 0, kMaxId);
-  if (r.problems.size() == before_version && version != kPlanFormatVersion) {
+  if (r.problems.size() == before_version &&
+      (version < kPlanFormatOldestVersion || version > kPlanFormatVersion)) {
     r.Error("/version", "version " + std::to_string(version) + " is not supported (expected " +
+                            std::to_string(kPlanFormatOldestVersion) + " to " +
                             std::to_string(kPlanFormatVersion) + ")");
+    version = kPlanFormatVersion;  // read the rest as the current version
   }
   for (const char* which : {"cell", "cage"}) {
     const json* j = r.Member(root, "", which);
@@ -502,7 +655,7 @@ PlanReadResult ReadPlanJson(std::string_view text) {
   if (r.Array(bars, "/bars")) {
     doc.bars.resize(bars->size());
     for (std::size_t i = 0; i < bars->size(); ++i) {
-      ReadBar(r, (*bars)[i], "/bars/" + std::to_string(i), doc.bars[i]);
+      ReadBar(r, (*bars)[i], "/bars/" + std::to_string(i), static_cast<int>(version), doc.bars[i]);
     }
   }
   r.String(root, "", "content_hash", result.content_hash);

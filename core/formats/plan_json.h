@@ -21,7 +21,10 @@
 namespace rebarcell::formats {
 
 inline constexpr std::string_view kPlanFormatId = "rebarcell.plan";
-inline constexpr int kPlanFormatVersion = 1;
+// Version 2 writes each segment's joints that stay at their first value once (docs/formats/
+// plan-json.md); the reader also reads version 1 (every waypoint with all 27 joints).
+inline constexpr int kPlanFormatVersion = 2;
+inline constexpr int kPlanFormatOldestVersion = 1;
 
 // A time-stamped waypoint: the 27 joints (CellModel order, m / rad) and the held bar's pose.
 struct PlanJsonWaypoint {

@@ -1,7 +1,8 @@
 // Plan playback: the cell building the cage, bar by bar, from the plan document's time-stamped
-// 27-DOF waypoints (docs/formats/plan-json.md). The timeline is plain data (no DOM, no three.js)
-// so that it is unit-tested under node (web/tests/unit/playback.test.mjs); `Playback` drives a
-// view with it (CellView: setState, setBarVisible, setBarStatus, setMovingBar, setTiesVisible).
+// 27-DOF waypoints (docs/formats/plan-json.md, versions 1 and 2). The timeline is plain data (no
+// DOM, no three.js) so that it is unit-tested under node (web/tests/unit/playback.test.mjs);
+// `Playback` drives a view with it (CellView: setState, setBarVisible, setBarStatus,
+// setMovingBar, setTiesVisible).
 //
 // Per bar of the plan, in installation order: the robots follow the waypoints (linear in joint
 // space between two timestamps, as the cell moves); the bar being installed lies in the fixture
@@ -18,6 +19,22 @@ const BAR_GAP_S = 0.25;
 function phaseOf(segment) {
   if (segment.bar_in_place) return 'placed';
   return (segment.gripping || []).length ? 'held' : 'fixture';
+}
+
+// The waypoints of a segment as [{t_s, q: 27 numbers, bar: pose}]: a version 2 plan writes the
+// joints that stay at their first value once ("q_first", "moving", "q_moving") and a bar that
+// stays put once ("bar": a pose, else one per waypoint); version 1 has "waypoints" as such.
+export function segmentWaypoints(segment) {
+  if (Array.isArray(segment.waypoints)) return segment.waypoints;
+  const times = segment.t_s || [];
+  const moving = segment.moving || [];
+  const rows = segment.q_moving || [];
+  const bar = segment.bar;
+  return times.map((t_s, i) => {
+    const q = segment.q_first.slice();
+    for (let k = 0; k < moving.length; k++) q[moving[k]] = rows[i][k];
+    return { t_s, q, bar: Array.isArray(bar) ? bar[i] : bar || null };
+  });
 }
 
 // Builds the timeline of a plan document. Returns
@@ -43,7 +60,7 @@ export function buildTimeline(doc) {
     let last = 0;
     for (const seg of segments) {
       const ph = phaseOf(seg);
-      for (const wp of seg.waypoints || []) {
+      for (const wp of segmentWaypoints(seg)) {
         last = Math.max(last, wp.t_s);
         t.push(offset + wp.t_s);
         q.push(wp.q);
@@ -58,7 +75,7 @@ export function buildTimeline(doc) {
     // It is made when the dwell ends (tie_events: t_s + dwell_s).
     for (const ev of b.tie_events || []) {
       const seg = segments.find((x) => x.kind === 'tie' && x.tie_id === ev.tie_id && Number.isInteger(x.dwell_waypoint));
-      const dw = seg?.waypoints?.[seg.dwell_waypoint];
+      const dw = seg ? segmentWaypoints(seg)[seg.dwell_waypoint] : undefined;
       if (!dw) continue;
       entry.ties.push({ tie: ev.tie_id, robot: seg.robot, t: offset + ev.t_s + ev.dwell_s, q: dw.q });
     }

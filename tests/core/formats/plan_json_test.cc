@@ -1,5 +1,6 @@
 // Plan JSON: write -> read -> write gives the same bytes and values; every problem comes with
-// its JSON pointer; the content hash is stable, ignores the report and changes with a waypoint.
+// its JSON pointer; the content hash is stable, ignores the report and changes with a waypoint;
+// joints that stay put in a segment are written once (version 2), and version 1 files still read.
 #include "core/formats/plan_json.h"
 
 #include <algorithm>
@@ -48,12 +49,22 @@ PlanDocument SampleDocument() {
         seg.robot = 0;
         seg.gripping = {0, 1};
       }
+      // Transport: every joint and the bar move. Tie: only robot 2 (joints 9..17) moves, the
+      // bar stays in its place.
+      const bool tie = kind == planning::SegmentKind::kTie;
       for (int i = 0; i < 5; ++i) {
         planning::Waypoint w;
         for (int j = 0; j < planning::kCellDof; ++j) w.q[j] = rng.Uniform(-3.0, 3.0);
         w.X_CellBar = geometry::RigidTransform::FromFixedAxisAngles(
             rng.Uniform(-3, 3), rng.Uniform(-1.5, 1.5), rng.Uniform(-3, 3),
             Eigen::Vector3d(rng.Uniform(0, 4), rng.Uniform(0, 2), 1e-20));
+        if (tie && i > 0) {
+          const planning::Waypoint& first = seg.waypoints.front();
+          for (int j = 0; j < planning::kCellDof; ++j) {
+            if (j < 9 || j >= 18) w.q[j] = first.q[j];
+          }
+          w.X_CellBar = first.X_CellBar;
+        }
         seg.waypoints.push_back(w);
       }
       plan.segments.push_back(seg);
@@ -165,7 +176,7 @@ TEST(PlanJson, ReportsEveryProblemWithItsPointer) {
     ASSERT_NE(at, std::string::npos) << from;
     text.replace(at, from.size(), to);
   };
-  replace("\"version\":1", "\"version\":7");
+  replace("\"version\":2", "\"version\":7");
   replace("\"kind\":\"tie\"", "\"kind\":\"dance\"");
   replace("\"robot\":3", "\"robot\":4");
   replace("\"gripping\":[1,2]", "\"gripping\":[1,\"2\"]");
@@ -178,7 +189,7 @@ TEST(PlanJson, ReportsEveryProblemWithItsPointer) {
   for (const char* where : {"/version", "/bars/0/segments/1/kind", "/bars/0/segments/1/robot",
                             "/bars/0/segments/0/gripping/1", "/joints/3/unit",
                             "/timing/speed_override",
-                            "/bars/0/segments/0/waypoints/0/bar/quat_wxyz",
+                            "/bars/0/segments/0/bar/0/quat_wxyz",
                             "/report/bars_total", "/content_hash"}) {
     EXPECT_TRUE(HasProblemAt(r, where)) << where;
   }
@@ -190,14 +201,16 @@ TEST(PlanJson, ReportsEveryProblemWithItsPointer) {
   // Missing members, wrong sizes, times going backwards.
   text = WritePlanJson(SampleDocument());
   replace("\"seed\":18446744073709551615,", "");
-  replace("\"q\":[", "\"q\":[0,");
-  replace("\"t_s\":", "\"t_s\":9");
+  replace("\"q_first\":[", "\"q_first\":[0,");
+  replace("\"t_s\":[0,", "\"t_s\":[90,");
+  replace("\"moving\":[9,", "\"moving\":[9,9,");
   replace("\"cage\":{\"name\"", "\"cage\":{\"nam\"");
   const PlanReadResult r2 = ReadPlanJson(text);
   EXPECT_FALSE(r2.document);
   EXPECT_TRUE(HasProblemAt(r2, "/seed"));
-  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/0/waypoints/0/q"));
-  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/0/waypoints/1/t_s"));
+  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/0/q_first"));
+  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/0/t_s/1"));
+  EXPECT_TRUE(HasProblemAt(r2, "/bars/0/segments/1/moving/1"));
   EXPECT_TRUE(HasProblemAt(r2, "/cage/name"));
 
   // Not JSON, not an object.
@@ -214,7 +227,7 @@ TEST(PlanJson, EmptyHashWrongFormatAndOddKeysAreProblems) {
   EXPECT_TRUE(HasProblemAt(ReadPlanJson(text), "/content_hash"));
   text = WritePlanJson(SampleDocument());
   text.replace(text.find("\"rebarcell.plan\""), 16, "\"\"");
-  text.replace(text.find("\"version\":1"), 11, "\"version\":0");
+  text.replace(text.find("\"version\":2"), 11, "\"version\":0");
   text.replace(0, 1, "{\"a/b~c\":1,");
   const PlanReadResult r = ReadPlanJson(text);
   EXPECT_TRUE(HasProblemAt(r, "/format"));
@@ -258,6 +271,70 @@ TEST(PlanJson, DamagedInputGivesProblemsNeverACrash) {
   const std::string deep = std::string(200000, '[') + std::string(200000, ']');
   EXPECT_FALSE(ReadPlanJson(deep).problems.empty());
   EXPECT_FALSE(ReadPlanJson(std::string(100000, '{')).problems.empty());
+}
+
+// Version 2: a segment's joints that never leave their first value are written once, in
+// "q_first", and a bar that stays put once; the rest per waypoint.
+TEST(PlanJson, JointsThatStayPutAreWrittenOnce) {
+  const std::string text = WritePlanJson(SampleDocument());
+  // The tie segment of bar 0: robot 2's nine joints move, the bar is one pose.
+  const std::size_t tie = text.find("\"kind\":\"tie\"");
+  ASSERT_NE(tie, std::string::npos);
+  const std::string seg = text.substr(tie, text.find("\"kind\":", tie + 1) - tie);
+  EXPECT_NE(seg.find("\"moving\":[9,10,11,12,13,14,15,16,17],"), std::string::npos) << seg;
+  EXPECT_NE(seg.find("\"bar\":{\"xyz_m\":"), std::string::npos) << seg;
+  // The transport segment: all 27 joints move and the bar has a pose per waypoint.
+  const std::size_t carry = text.find("\"kind\":\"transport\"");
+  ASSERT_NE(carry, std::string::npos);
+  EXPECT_NE(text.find("\"moving\":[0,1,2,", carry), std::string::npos);
+  EXPECT_NE(text.find("\"bar\":[{\"xyz_m\":", carry), std::string::npos);
+}
+
+// A version 1 file (every waypoint with its 27 joints and the bar's pose) reads to the same
+// values; written again it is version 2.
+TEST(PlanJson, ReadsVersion1) {
+  const std::string q0 = "[1,2.7,2.05,0,-0.5,0.8,0,-1.9,0,2.8,2.7,2.05,0,-0.5,0.8,0,-1.9,0,4.6,2.7,2.05,0,-0.5,0.8,0,-1.9,0]";
+  const std::string q1 = "[1,2.7,2.05,0,-0.5,0.8,0,-1.9,0,2.8,2.7,2.05,0.25,-0.5,0.8,0,-1.9,0,4.6,2.7,2.05,0,-0.5,0.8,0,-1.9,0]";
+  std::string joints;
+  const std::array<std::string, planning::kCellDof> names = DefaultJointNames();
+  for (int j = 0; j < planning::kCellDof; ++j) {
+    joints += std::string(j ? "," : "") + "{\"name\":\"" + names[j] + "\",\"unit\":\"" +
+              (j % 9 < 3 ? "m" : "rad") + "\"}";
+  }
+  const std::string bar = "{\"xyz_m\":[2.425,3.05,0.95],\"quat_wxyz\":[1,0,0,0]}";
+  std::string text =
+      "{\"format\":\"rebarcell.plan\",\"version\":1,\"cell\":{\"name\":\"default\",\"hash\":\"\"},"
+      "\"cage\":{\"name\":\"mini\",\"hash\":\"\"},\"seed\":1,\"joints\":[" + joints + "],"
+      "\"timing\":{\"speed_override\":0.5,\"tie_dwell_s\":1},\"bars\":[{\"bar_id\":0,\"mark\":\"B-1\","
+      "\"status\":\"success\",\"message\":\"planned\",\"seed\":1,\"failed_tie\":null,"
+      "\"failed_waypoint\":null,\"blocking_bar\":null,\"reused\":false,\"cycle_time_s\":0.5,"
+      "\"tying_time_s\":0,\"segments\":[{\"kind\":\"home\",\"motion\":\"joint\",\"tie_id\":null,"
+      "\"robot\":2,\"gripping\":[],\"bar_in_place\":false,\"tie_contact\":false,"
+      "\"dwell_waypoint\":null,\"dwell_s\":0,\"waypoints\":[{\"t_s\":0,\"q\":" + q0 + ",\"bar\":" + bar +
+      "},{\"t_s\":0.5,\"q\":" + q1 + ",\"bar\":" + bar + "}]}],\"tie_events\":[]}],";
+  text += "\"content_hash\":\"" + FileContentHash(text) + "\",\n\"report\":{\"bars_total\":1,"
+          "\"bars_planned\":1,\"bars_failed\":0,\"bars_reused\":0,\"verified\":true,"
+          "\"planning_wall_s\":1,\"planning_cpu_s\":1,\"cycle_time_s\":0.5,\"ties_per_hour\":0}}\n";
+  const PlanReadResult read = ReadPlanJson(text);
+  for (const Problem& p : read.problems) ADD_FAILURE() << p.where << ": " << p.message;
+  ASSERT_TRUE(read.document);
+  const PlanJsonSegment& s = read.document->bars.at(0).segments.at(0);
+  ASSERT_EQ(s.waypoints.size(), 2u);
+  EXPECT_EQ(s.waypoints[1].t_s, 0.5);
+  EXPECT_EQ(s.waypoints[1].q[12], 0.25);
+  EXPECT_EQ(s.waypoints[0].q[12], 0.0);
+  EXPECT_EQ(s.waypoints[1].q[18], 4.6);
+  EXPECT_EQ(s.waypoints[1].bar_xyz_m.x(), 2.425);
+  const std::string v2 = WritePlanJson(*read.document);
+  EXPECT_NE(v2.find("\"version\":2,"), std::string::npos);
+  EXPECT_NE(v2.find("\"moving\":[12],\"q_moving\":[[0],[0.25]],\"bar\":{"), std::string::npos) << v2;
+  const PlanReadResult again = ReadPlanJson(v2);
+  ASSERT_TRUE(again.document);
+  EXPECT_EQ(again.document->bars[0].segments[0].waypoints[1].q, s.waypoints[1].q);
+  // A version 1 waypoint with a bad time is reported where it is.
+  std::string bad = text;
+  bad.replace(bad.find("\"t_s\":0.5"), 9, "\"t_s\":-1");
+  EXPECT_TRUE(HasProblemAt(ReadPlanJson(bad), "/bars/0/segments/0/waypoints/1/t_s"));
 }
 
 TEST(PlanJson, WriterRejectsNonFiniteAndMismatchedTiming) {

@@ -8,7 +8,7 @@ import assert from 'node:assert/strict';
 import { mkdtempSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
-import { buildTimeline, stateAt, waypointAt } from '../../js/playback.js';
+import { buildTimeline, segmentWaypoints, stateAt, waypointAt } from '../../js/playback.js';
 import { prepareCell, robotFrames, multiply, DOF_PER_ROBOT } from '../../js/fk.js';
 import { subsetCage, idsOf } from '../fixtures.mjs';
 import { startServer, placementOf, cli, CELL_PATH } from '../server.mjs';
@@ -65,7 +65,7 @@ test('the planner planned the one-bar cage (precondition of the checks below)', 
 
 test('timeline: every waypoint in order, times from the document, phases fixture → held → placed', () => {
   const tl = buildTimeline(plan);
-  const wps = plan.bars[0].segments.flatMap((s) => s.waypoints);
+  const wps = plan.bars[0].segments.flatMap((s) => segmentWaypoints(s));
   assert.equal(tl.t.length, wps.length);
   assert.equal(tl.bars.length, 1);
   assert.equal(tl.bars[0].planned, true);
@@ -80,7 +80,7 @@ test('timeline: every waypoint in order, times from the document, phases fixture
   for (let i = 1; i < tl.phase.length; i++) assert.ok(order[tl.phase[i]] >= order[tl.phase[i - 1]], `phase ${tl.phase[i - 1]} -> ${tl.phase[i]} at ${i}`);
   assert.deepEqual([...new Set(tl.phase)], ['fixture', 'held', 'placed']);
   // The placed pose is the pose of the bar in the first bar_in_place segment.
-  const firstPlaced = plan.bars[0].segments.find((s) => s.bar_in_place).waypoints[0].bar;
+  const firstPlaced = segmentWaypoints(plan.bars[0].segments.find((s) => s.bar_in_place))[0].bar;
   assert.deepEqual(tl.bars[0].X_placed, firstPlaced);
 });
 
@@ -104,7 +104,7 @@ test('JS forward kinematics: while the bar is carried it moves rigidly with ever
     for (const robot of seg.gripping) {
       const r = robot - 1;
       let X_TcpBar0 = null;
-      for (const wp of seg.waypoints) {
+      for (const wp of segmentWaypoints(seg)) {
         const F = robotFrames(prepared, r, wp.q.slice(r * DOF_PER_ROBOT, (r + 1) * DOF_PER_ROBOT));
         const X_TcpBar = multiply(invertRigid(F.tcp), poseMatrix(wp.bar));
         if (!X_TcpBar0) { X_TcpBar0 = X_TcpBar; continue; }
