@@ -367,6 +367,33 @@ bool Planner::Setup() {
     for (const auto& pt : points_Bar_) C += (pt - mean) * (pt - mean).transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
     rt.thread_axis_Bar = eig.eigenvectors().col(0);
+    // A closed link slid off the bar ends is held at its legs; the fingers reach along the
+    // slide past the link's plane and, lifted at the first pose where the link alone is free,
+    // came up under the end of the skin bar beside the grip (rc1-jig: "robot 1 finger_right vs
+    // bar C-1" at the first lift step for every candidate; docs/decisions.md, "Stirrups on the
+    // jig"). The link is slid on by the farthest reach of any placing tool body along the axis.
+    double extra = 0.0;
+    for (int r : kPlacingRobots) {
+      const kinematics::ToolDescription& tool = cell_.robot(r).tool;
+      const Eigen::Vector3d a = (X_BarGrip_[r].rotation().transpose() * rt.thread_axis_Bar).normalized();
+      const RigidTransform X_TcpTool0 = tool.X_Tool0Tcp.inverse();
+      auto in_tcp = [&](kinematics::Frame f, const Eigen::Vector3d& p) -> Eigen::Vector3d {
+        return f == kinematics::Frame::kTcp ? p : Eigen::Vector3d(X_TcpTool0 * p);
+      };
+      for (const kinematics::Capsule& c : tool.capsules) {
+        for (const Eigen::Vector3d& p : {c.p0, c.p1}) {
+          extra = std::max(extra, std::abs(in_tcp(c.frame, p).dot(a)) + c.radius_m);
+        }
+      }
+      for (const kinematics::Box& b : tool.boxes) {
+        const RigidTransform X_TcpBox =
+            b.frame == kinematics::Frame::kTcp ? b.X_FrameBox : X_TcpTool0 * b.X_FrameBox;
+        double half = 0.0;
+        for (int i = 0; i < 3; ++i) half += 0.5 * b.size_m[i] * std::abs(X_TcpBox.rotation().col(i).dot(a));
+        extra = std::max(extra, std::abs(X_TcpBox.translation().dot(a)) + half);
+      }
+    }
+    rt.thread_extra_m = extra;
   }
 
   RebarPathScene scene;

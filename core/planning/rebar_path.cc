@@ -194,6 +194,9 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
       std::vector<RigidTransform> way[2] = {{X}, {X}};
       std::vector<RebarPhase> way_phase[2] = {{RebarPhase::kThread}, {RebarPhase::kThread}};
       bool alive[2] = {true, true};
+      // The thread distance from which the lift counts, per direction: the first distance at
+      // which the bar alone lifts free, plus the grippers' reach along the axis.
+      double lift_from_dist[2] = {-1.0, -1.0};
       const int n = std::max(1, static_cast<int>(std::ceil(params.thread_step_m /
                                                            params.lift_step_m - 1e-9)));
       for (double dist = params.thread_step_m; !done && dist <= params.max_thread_m + 1e-9;
@@ -212,9 +215,14 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
             thread_block[d] = hit;
             continue;
           }
+          if (lift_from_dist[d] >= 0.0 && dist < lift_from_dist[d] - 1e-9) continue;
           lift.clear();
           lift_phase.clear();
           if (!lift_from(X_goal, lift, lift_phase)) {
+            if (lift_from_dist[d] < 0.0 && task.thread_extra_m > 0.0) {
+              lift_from_dist[d] = dist + task.thread_extra_m;
+              continue;
+            }
             out.X_CellBar.insert(out.X_CellBar.end(), way[d].begin() + 1, way[d].end());
             out.phase.insert(out.phase.end(), way_phase[d].begin() + 1, way_phase[d].end());
             out.X_CellBar.insert(out.X_CellBar.end(), lift.begin(), lift.end());

@@ -66,6 +66,11 @@ struct RebarPathTask {
   // Direction (bar frame) along which the bar can be threaded out when it cannot be lifted:
   // the axis of a straight bar, the normal of a closed link's plane. Zero: no threading.
   Eigen::Vector3d thread_axis_Bar = Eigen::Vector3d::Zero();
+  // How far the grippers, rigid with the bar, reach along the thread axis from the bar
+  // (metres). Once the bar alone can be lifted after threading, it is threaded at least this
+  // much further before the lift, so that the grippers have come off the bars too. 0: the
+  // bar alone decides (docs/decisions.md, "Stirrups on the jig").
+  double thread_extra_m = 0.0;
 };
 
 struct RebarPath {

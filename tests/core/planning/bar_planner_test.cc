@@ -82,6 +82,22 @@ TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
   EXPECT_EQ(from_below.size(), 2u);
 }
 
+// rc1 on its jig (docs/decisions.md, "Stirrups on the jig"): stirrup D-20 is slid off the
+// bar ends along x and lifted. Lifted where the stirrup alone first came free, the fingers of
+// the grip below a skin bar (they reach 23 mm along the slide past the stirrup) came up under
+// that bar's end at the first lift step for every gantry candidate (budget exhausted past
+// rebar waypoint 22, "lift"). Slid on by the grippers' reach it plans and verifies with seed 1.
+TEST(BarPlannerTest, Rc1JigStirrupD20SlidesOffFarEnoughForItsGrippersBeforeTheLift) {
+  const auto cell = std::make_shared<const kinematics::CellModel>(
+      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json"));
+  const PlanningScene scene = MakePlanningScene(cell, model::GenerateReferenceCage("rc1", "jig"));
+  collision::QueryContext ctx(*scene.world);
+  const BarPlan plan = Plan(scene, BarLabelled(scene, "D-20").id, kSeed, ctx);
+  ASSERT_TRUE(plan.ok()) << plan.message;
+  const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+  EXPECT_TRUE(v.ok) << DescribeVerdict(v);
+}
+
 // rc1 on the table (docs/decisions.md, "rc1 cannot be built in this cell"): stirrup D-13's
 // ties with the bottom bars (group A) have no open side, and robot 2 cannot reach the first of
 // them (seed 1: the corner bar A-1) even alone. The failure names that tie and says why robot 2 alone

@@ -164,6 +164,32 @@ TEST(RebarPathTest, ThreadsAlongItsAxisWhenTheLiftIsBlocked) {
   for (const auto& X : path.X_CellBar) EXPECT_FALSE(s.collides(X).has_value());
 }
 
+// A closed link slid off the bar ends is held by grippers that reach along the slide past the
+// link (docs/decisions.md, "Stirrups on the jig"): with thread_extra_m the bar is threaded at
+// least that much further than where it alone could first be lifted, in whole thread steps.
+TEST(RebarPathTest, ThreadsOnByTheGrippersReachBeforeTheLift) {
+  Scene sc;
+  sc.others.push_back({Eigen::Vector3d(1.3, 0.9, 0.53), Eigen::Vector3d(1.3, 1.1, 0.53), kR, 3});
+  const RebarPathScene s = sc.Make();
+  const RebarPathParams p;
+  auto thread_length = [&](const RebarPath& path) {
+    std::size_t k = 0;
+    while (k + 1 < path.phase.size() && path.phase[k + 1] != RebarPhase::kLift) ++k;
+    return path.X_CellBar[k].TranslationDistanceTo(path.X_CellBar[0]);
+  };
+  RebarPathTask t = Task();
+  const RebarPath bare = PlanRebarPath(s, t, p, {});
+  ASSERT_EQ(bare.status, PlanStatus::kSuccess) << bare.message;
+  t.thread_extra_m = 0.04;
+  const RebarPath held = PlanRebarPath(s, t, p, {});
+  ASSERT_EQ(held.status, PlanStatus::kSuccess) << held.message;
+  EXPECT_NEAR(thread_length(held), thread_length(bare) + p.thread_step_m, 1e-9);
+  // The same direction (+x), and every waypoint still collision-free.
+  EXPECT_GT(held.X_CellBar[static_cast<std::size_t>(held.extraction_end)].translation().x(),
+            bare.X_CellBar[static_cast<std::size_t>(bare.extraction_end)].translation().x());
+  for (const auto& X : held.X_CellBar) EXPECT_FALSE(s.collides(X).has_value());
+}
+
 TEST(RebarPathTest, ReportsTheBlockingNeighbour) {
   RebarPathTask t = Task();
   t.thread_axis_Bar = Eigen::Vector3d::Zero();  // e.g. a U-bar: no axis to thread along
