@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -88,6 +89,23 @@ class CellModelKinematics final : public CellKinematics {
     X->resize(kNumRobots * kNumFrames);
     for (int r = 0; r < kNumRobots; ++r) {
       const kinematics::RobotQ q_r = q.segment<kinematics::kDofPerRobot>(r * kinematics::kDofPerRobot);
+      const kinematics::RobotFrames f = cell_.ComputeRobotFrames(r, q_r);
+      std::copy(f.X_Cell.begin(), f.X_Cell.end(), X->begin() + r * kNumFrames);
+    }
+  }
+
+  // Recomputes only the robots whose nine joints differ (bitwise) from q_prev: a robot's frames
+  // depend on its own joints alone, so the others' poses in *X are already those of q.
+  void UpdateFramePoses(const JointVector& q, const JointVector& q_prev,
+                        std::vector<geometry::RigidTransform>* X) const override {
+    if (static_cast<int>(X->size()) != kNumRobots * kNumFrames || q_prev.size() != q.size()) {
+      ComputeFramePoses(q, X);
+      return;
+    }
+    for (int r = 0; r < kNumRobots; ++r) {
+      const int o = r * kinematics::kDofPerRobot;
+      if (std::memcmp(q.data() + o, q_prev.data() + o, sizeof(double) * kinematics::kDofPerRobot) == 0) continue;
+      const kinematics::RobotQ q_r = q.segment<kinematics::kDofPerRobot>(o);
       const kinematics::RobotFrames f = cell_.ComputeRobotFrames(r, q_r);
       std::copy(f.X_Cell.begin(), f.X_Cell.end(), X->begin() + r * kNumFrames);
     }

@@ -1,9 +1,11 @@
 #include "core/collision/collision_queries.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -137,9 +139,62 @@ enum class Purpose { kCheck, kClearance };
 // lives in the world, shared by every context.
 struct QueryContext::Impl {
   std::vector<geometry::RigidTransform> poses;
+  // `poses` holds the frame poses of `poses_q` when poses_valid (joint-vector queries update
+  // only the robots that moved: CellKinematics::UpdateFramePoses).
+  Eigen::VectorXd poses_q;
+  bool poses_valid = false;
   std::vector<Prim> moving;  // parallel to WorldData::moving_bodies
+  // moving[k] was made from prepared_X[frame of slot k] (bit for bit) when prepared_valid: a
+  // slot whose frame pose has the same bits keeps its prim.
+  std::vector<geometry::RigidTransform> prepared_X;
+  bool prepared_valid = false;
+  std::vector<char> frame_changed;  // scratch of Prepare, per frame
+  // Exact memo of the broadphase checker's state checks (Purpose::kCheck). pair_clean[i] (kept
+  // as its complement, the bitset pair_dirty): the i-th pair of WorldData::moving_pairs gives
+  // no hit with the current prims of its two slots.
+  // group_clean[g]: group g of WorldData::moving_groups gives no hit against the fixed bodies
+  // and the bars with its current prims and the query parts in `memo_*` (bars present,
+  // supports present, the held bar, the tie). A prim that changes clears its pairs and group.
+  std::vector<std::uint64_t> pair_dirty;  // bit i: !pair_clean[i]
+  std::vector<char> group_clean;
+  std::vector<std::vector<int>> pairs_of_slot;  // indices into moving_pairs
+  std::vector<int> group_of_slot;
+  bool memo_valid = false;
+  BarMask memo_present;
+  BarMask memo_supports;
+  int memo_held_bar = -1;
+  int memo_tie_a = -1;
+  int memo_tie_b = -1;
+  int memo_tie_robot = -1;
+  // Broadphase candidates near a probe box: the items of the world's BVH that overlap `fat`,
+  // the probe box grown by kFatBoxM when they were collected. A later probe whose box lies in
+  // `fat` is answered from the list (Bvh::QueryAmong: the same visits in the same order).
+  struct Candidates {
+    bool valid = false;
+    Aabb fat;
+    std::vector<int> positions;
+  };
+  std::vector<Candidates> slot_candidates;   // per moving slot
+  std::vector<Candidates> group_candidates;  // per group of WorldData::moving_groups
+  std::vector<Candidates> held_candidates;   // per capsule of the held bar held_candidates_bar
+  int held_candidates_bar = -1;
   std::vector<int> slot_of_body;
-  std::vector<Prim> held;  // the held bar's capsules
+  // The held bar's capsules; when held_valid, those of bar held_key_bar at X_CellRebar
+  // held_key_X (a state query with the same bar and pose bits keeps them).
+  std::vector<Prim> held;
+  bool held_valid = false;
+  int held_key_bar = -1;
+  geometry::RigidTransform held_key_X;
+  std::vector<Aabb> moving_box;                 // moving[k].aabb, packed
+  // Scratch of a state check: slots whose prim the last Prepare changed, the union box of each
+  // group, and per changed slot the bit set of groups whose union box its box overlaps.
+  std::vector<char> slot_changed;
+  std::vector<int> group_changed;  // per group: how many of its slots changed
+  // Per group: the bit set (as pair_dirty) of the pairs that have a slot of the group.
+  std::vector<std::vector<std::uint64_t>> group_pair_mask;
+  std::vector<Aabb> group_box;
+  std::vector<std::uint32_t> near_groups;
+  std::vector<std::pair<int, int>> slot_pairs;  // WorldData::moving_pairs as slots
   std::vector<Hit> hits;
   std::vector<BarDistance> best_by_bar;
   std::vector<std::pair<int, int>> best_sub;  // capsule indices of best_by_bar entries
@@ -354,6 +409,26 @@ void Probe(const WorldData& w, const Aabb& box, ProbeData& pd) {
   w.bvh.Query(box, [&pd](int idx) { return Visit(&pd, idx); });
 }
 
+// Margin by which a probe box is grown when its candidates are collected: consecutive states of
+// a motion check move bodies by millimetres, so one list serves many probes.
+constexpr double kFatBoxM = 0.03;
+
+bool Contains(const Aabb& outer, const Aabb& inner) {
+  return (outer.lo.array() <= inner.lo.array()).all() && (inner.hi.array() <= outer.hi.array()).all();
+}
+
+// Probe(w, box, pd) answered from (and refreshing) the candidate list `c`: the same visits.
+void ProbeNear(const WorldData& w, QueryContext::Impl::Candidates& c, const Aabb& box, ProbeData& pd) {
+  if (!c.valid || !Contains(c.fat, box)) {
+    c.valid = false;
+    c.fat = box.Inflated(kFatBoxM);
+    c.positions.clear();
+    w.bvh.Collect(c.fat, &c.positions);
+    c.valid = true;
+  }
+  w.bvh.QueryAmong(c.positions, box, [&pd](int idx) { return Visit(&pd, idx); });
+}
+
 void CheckWorldMatches(const CollisionWorld& world, const QueryContext& context) {
   if (&world.data() != &context.world().data()) {
     throw std::logic_error("collision query: the context was made for another world");
@@ -383,6 +458,12 @@ int ResolveBar(const CollisionWorld& world, model::RebarId id, const char* what)
   return b;
 }
 
+// True when the two poses are the same bit for bit.
+bool SameBits(const geometry::RigidTransform& a, const geometry::RigidTransform& b) {
+  return std::memcmp(a.rotation().data(), b.rotation().data(), 9 * sizeof(double)) == 0 &&
+         std::memcmp(a.translation().data(), b.translation().data(), 3 * sizeof(double)) == 0;
+}
+
 // Poses the moving bodies and the held bar, resolves the query's bars.
 void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::vector<geometry::RigidTransform>& X,
              const StateQuery& query, Run* run) {
@@ -397,18 +478,59 @@ void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::ve
     throw std::logic_error("collision query: expected " + std::to_string(world.num_frames()) +
                            " frame poses, got " + std::to_string(X.size()));
   }
-  for (std::size_t k = 0; run->with_robots && k < w.moving_bodies.size(); ++k) {
-    const BodyData& b = w.bodies[w.moving_bodies[k]];
-    const geometry::RigidTransform& X_CellF = X[b.frame];
-    if (b.is_box) {
-      const geometry::RigidTransform X_CellBox = X_CellF * b.X_FrameBox;
-      ctx.moving[k] = internal::MakeBoxPrim(X_CellBox.rotation(), X_CellBox.translation(), b.half, b.half_nominal);
+  if (run->with_robots) {
+    // Only bodies whose frame pose changed (bitwise) since the last Prepare get a new prim: the
+    // same pose gives the same prim, so the memo of their pairs and groups stays exact.
+    const std::size_t nf = X.size();
+    const bool all = !ctx.prepared_valid || ctx.prepared_X.size() != nf;
+    ctx.frame_changed.assign(nf, 1);
+    if (all) {
+      ctx.prepared_X = X;
     } else {
-      ctx.moving[k] = internal::MakeCapsulePrim(X_CellF * b.p0, X_CellF * b.p1, b.radius, b.radius_nominal);
+      for (std::size_t f = 0; f < nf; ++f) {
+        if (SameBits(X[f], ctx.prepared_X[f])) {
+          ctx.frame_changed[f] = 0;
+        } else {
+          ctx.prepared_X[f] = X[f];
+        }
+      }
+    }
+    ctx.prepared_valid = true;
+    std::fill(ctx.group_changed.begin(), ctx.group_changed.end(), 0);
+    for (std::size_t k = 0; k < w.moving_bodies.size(); ++k) {
+      const BodyData& b = w.bodies[w.moving_bodies[k]];
+      ctx.slot_changed[k] = ctx.frame_changed[b.frame];
+      if (!ctx.frame_changed[b.frame]) continue;
+      ++ctx.group_changed[ctx.group_of_slot[k]];
+      const geometry::RigidTransform& X_CellF = X[b.frame];
+      if (b.is_box) {
+        const geometry::RigidTransform X_CellBox = X_CellF * b.X_FrameBox;
+        ctx.moving[k] = internal::MakeBoxPrim(X_CellBox.rotation(), X_CellBox.translation(), b.half, b.half_nominal);
+      } else {
+        ctx.moving[k] = internal::MakeCapsulePrim(X_CellF * b.p0, X_CellF * b.p1, b.radius, b.radius_nominal);
+      }
+      ctx.moving_box[k] = ctx.moving[k].aabb;
+      ctx.group_clean[ctx.group_of_slot[k]] = 0;
+    }
+    // The pairs of changed slots are no longer known clean: a whole group at once (one word
+    // mask) when all its slots changed, else slot by slot.
+    for (std::size_t g = 0; g < w.moving_groups.size(); ++g) {
+      if (ctx.group_changed[g] == 0) continue;
+      if (ctx.group_changed[g] == static_cast<int>(w.moving_groups[g].size())) {
+        const std::vector<std::uint64_t>& mask = ctx.group_pair_mask[g];
+        for (std::size_t i = 0; i < mask.size(); ++i) ctx.pair_dirty[i] |= mask[i];
+        continue;
+      }
+      for (const int k : w.moving_groups[g]) {
+        if (!ctx.slot_changed[k]) continue;
+        for (const int p : ctx.pairs_of_slot[k]) ctx.pair_dirty[p >> 6] |= std::uint64_t{1} << (p & 63);
+      }
     }
   }
-  ctx.held.clear();
-  if (query.held) {
+  if (!query.held) {
+    ctx.held.clear();
+    ctx.held_valid = false;
+  } else {
     const HeldBar& hb = *query.held;
     run->held_bar = ResolveBar(world, hb.bar, "held");
     geometry::RigidTransform X_CellRebar = hb.X_CellRebar;
@@ -420,11 +542,19 @@ void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::ve
       }
       X_CellRebar = X[w.cell.tcp_frame[hb.carrier_robot]] * hb.X_TcpRebar;
     }
-    const internal::BarData& bar = w.bars[run->held_bar];
-    for (int s = bar.first_seg; s < bar.first_seg + bar.num_segs; ++s) {
-      const BarSeg& seg = w.segs[s];
-      ctx.held.push_back(internal::MakeCapsulePrim(X_CellRebar * seg.p0_Rebar, X_CellRebar * seg.p1_Rebar,
-                                                   seg.radius, seg.radius_nominal));
+    // The same bar at the same pose (bitwise) keeps its capsules.
+    if (!ctx.held_valid || ctx.held_key_bar != run->held_bar || !SameBits(X_CellRebar, ctx.held_key_X)) {
+      ctx.held_valid = false;
+      ctx.held.clear();
+      const internal::BarData& bar = w.bars[run->held_bar];
+      for (int s = bar.first_seg; s < bar.first_seg + bar.num_segs; ++s) {
+        const BarSeg& seg = w.segs[s];
+        ctx.held.push_back(internal::MakeCapsulePrim(X_CellRebar * seg.p0_Rebar, X_CellRebar * seg.p1_Rebar,
+                                                     seg.radius, seg.radius_nominal));
+      }
+      ctx.held_key_bar = run->held_bar;
+      ctx.held_key_X = X_CellRebar;
+      ctx.held_valid = true;
     }
   }
   if (query.tie) {
@@ -468,18 +598,79 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     return x.lo.x() - pad <= y.hi.x() && y.lo.x() - pad <= x.hi.x() && x.lo.y() - pad <= y.hi.y() &&
            y.lo.y() - pad <= x.hi.y() && x.lo.z() - pad <= y.hi.z() && y.lo.z() - pad <= x.hi.z();
   };
-  for (const auto& [i, j] : w.moving_pairs) {
-    if (nm == 0) break;
-    const int a = ctx.slot_of_body[i];
-    const int b = ctx.slot_of_body[j];
-    if (!overlap(ctx.moving[a].aabb, ctx.moving[b].aabb)) continue;
-    run.MovingVsMoving(a, b);
-    if (run.stop) return;
+  // The memo (see QueryContext::Impl) answers for pairs and groups whose prims did not change
+  // since they were found clean: skipping them changes neither the hits nor their order.
+  const bool memo = run.purpose == Purpose::kCheck && nm > 0;
+  if (memo) {
+    const int tie_a = run.tie_a, tie_b = run.tie_b, tie_robot = run.tie_robot;
+    if (!ctx.memo_valid || ctx.memo_held_bar != run.held_bar || ctx.memo_tie_a != tie_a ||
+        ctx.memo_tie_b != tie_b || ctx.memo_tie_robot != tie_robot || !(ctx.memo_present == run.q.present) ||
+        !(ctx.memo_supports == run.q.supports_present)) {
+      std::fill(ctx.group_clean.begin(), ctx.group_clean.end(), 0);
+      ctx.memo_present = run.q.present;
+      ctx.memo_supports = run.q.supports_present;
+      ctx.memo_held_bar = run.held_bar;
+      ctx.memo_tie_a = tie_a;
+      ctx.memo_tie_b = tie_b;
+      ctx.memo_tie_robot = tie_robot;
+      ctx.memo_valid = true;
+    }
+  }
+  // Union boxes of the groups; for a slot that changed, the groups its box overlaps: a slot
+  // whose box misses a group's union box misses every body of that group.
+  const int num_groups = nm == 0 ? 0 : static_cast<int>(w.moving_groups.size());
+  for (int g = 0; g < num_groups; ++g) {
+    const std::vector<int>& group = w.moving_groups[g];
+    Aabb u = ctx.moving_box[group.front()];
+    for (const int k : group) {
+      u.lo = u.lo.cwiseMin(ctx.moving_box[k].lo);
+      u.hi = u.hi.cwiseMax(ctx.moving_box[k].hi);
+    }
+    ctx.group_box[g] = u;
+  }
+  const bool use_near = memo && num_groups <= 32;
+  if (use_near) {
+    for (int k = 0; k < nm; ++k) {
+      if (!ctx.slot_changed[k]) continue;
+      std::uint32_t bits = 0;
+      for (int g = 0; g < num_groups; ++g) {
+        if (overlap(ctx.moving_box[k], ctx.group_box[g])) bits |= std::uint32_t{1} << g;
+      }
+      ctx.near_groups[k] = bits;
+    }
+  }
+  // Checks moving pair p; true when the query stops. A pair found clean is remembered (memo).
+  auto moving_pair = [&](int p) {
+    const auto [a, b] = ctx.slot_pairs[p];
+    const bool apart =
+        use_near && ((ctx.slot_changed[a] && !((ctx.near_groups[a] >> ctx.group_of_slot[b]) & 1u)) ||
+                 (ctx.slot_changed[b] && !((ctx.near_groups[b] >> ctx.group_of_slot[a]) & 1u)));
+    if (!apart && overlap(ctx.moving_box[a], ctx.moving_box[b])) {
+      const std::size_t hits_before = ctx.hits.size();
+      run.MovingVsMoving(a, b);
+      if (run.stop) return true;
+      if (ctx.hits.size() != hits_before) return false;
+    }
+    if (memo) ctx.pair_dirty[p >> 6] &= ~(std::uint64_t{1} << (p & 63));
+    return false;
+  };
+  if (memo) {
+    // The pairs not known clean, in index order.
+    for (std::size_t word = 0; word < ctx.pair_dirty.size(); ++word) {
+      for (std::uint64_t bits = ctx.pair_dirty[word]; bits != 0; bits &= bits - 1) {
+        if (moving_pair(static_cast<int>(word * 64) + std::countr_zero(bits))) return;
+      }
+    }
+  } else {
+    const int num_pairs = nm == 0 ? 0 : static_cast<int>(w.moving_pairs.size());
+    for (int p = 0; p < num_pairs; ++p) {
+      if (moving_pair(p)) return;
+    }
   }
   for (int h = 0; h < nh; ++h) {
     const Aabb box = ctx.held[h].aabb.Inflated(pad);
     for (int k = 0; k < nm; ++k) {
-      if (!overlap(box, ctx.moving[k].aabb)) continue;
+      if (!overlap(box, ctx.moving_box[k])) continue;
       run.HeldVsMoving(h, k);
       if (run.stop) return;
     }
@@ -489,27 +680,32 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
   pd.num_fixed = nf;
   // Moving bodies in groups (one robot's arm and tool; its gantry): one probe with the group's
   // AABB first, and the bodies one by one only when that probe meets anything fixed.
-  for (const std::vector<int>& group : (nm == 0 ? std::vector<std::vector<int>>{} : w.moving_groups)) {
-    Aabb u = ctx.moving[group.front()].aabb;
-    for (const int k : group) {
-      u.lo = u.lo.cwiseMin(ctx.moving[k].aabb.lo);
-      u.hi = u.hi.cwiseMax(ctx.moving[k].aabb.hi);
-    }
+  for (int g = 0; g < num_groups; ++g) {
+    if (memo && ctx.group_clean[g]) continue;
+    const std::vector<int>& group = w.moving_groups[g];
+    const std::size_t hits_before = ctx.hits.size();
+    const Aabb& u = ctx.group_box[g];
     pd.source = ProbeData::Source::kAny;
     pd.any = false;
-    Probe(w, u.Inflated(pad), pd);
-    if (!pd.any) continue;
-    pd.source = ProbeData::Source::kMoving;
-    for (const int k : group) {
-      pd.index = k;
-      Probe(w, ctx.moving[k].aabb.Inflated(pad), pd);
-      if (run.stop) return;
+    ProbeNear(w, ctx.group_candidates[g], u.Inflated(pad), pd);
+    if (pd.any) {
+      pd.source = ProbeData::Source::kMoving;
+      for (const int k : group) {
+        pd.index = k;
+        ProbeNear(w, ctx.slot_candidates[k], ctx.moving_box[k].Inflated(pad), pd);
+        if (run.stop) return;
+      }
     }
+    if (memo && ctx.hits.size() == hits_before) ctx.group_clean[g] = 1;
   }
   pd.source = ProbeData::Source::kHeld;
+  if (ctx.held_candidates_bar != run.held_bar || static_cast<int>(ctx.held_candidates.size()) != nh) {
+    ctx.held_candidates.assign(nh, {});
+    ctx.held_candidates_bar = run.held_bar;
+  }
   for (int h = 0; h < nh; ++h) {
     pd.index = h;
-    Probe(w, ctx.held[h].aabb.Inflated(pad), pd);
+    ProbeNear(w, ctx.held_candidates[h], ctx.held[h].aabb.Inflated(pad), pd);
     if (run.stop) return;
   }
 }
@@ -632,6 +828,20 @@ CollisionReport CheckPreparedPoses(const CollisionWorld& world, QueryContext& co
   return Finish(world, ctx, mode);
 }
 
+// ctx.poses = the frame poses of q, recomputing only what changed since the last state.
+void PoseState(const CollisionWorld& world, QueryContext::Impl& ctx, const JointVector& q) {
+  const CellKinematics& kin = *world.kinematics();
+  const bool update = ctx.poses_valid && ctx.poses_q.size() == q.size();
+  ctx.poses_valid = false;
+  if (update) {
+    kin.UpdateFramePoses(q, ctx.poses_q, &ctx.poses);
+  } else {
+    kin.ComputeFramePoses(q, &ctx.poses);
+  }
+  ctx.poses_q = q;
+  ctx.poses_valid = true;
+}
+
 void ValidateQ(const CollisionWorld& world, const JointVector& q) {
   const CellKinematics* k = world.kinematics();
   if (k == nullptr) throw std::logic_error("collision query: the world has no kinematics; use CheckPoses");
@@ -705,6 +915,32 @@ QueryContext::QueryContext(const CollisionWorld& world, CheckerKind kind)
   c.best_by_bar.resize(w.bars.size());
   c.best_sub.resize(w.bars.size());
   c.poses.resize(w.cell.frames.size());
+  c.pair_dirty.assign((w.moving_pairs.size() + 63) / 64, 0);
+  for (std::size_t p = 0; p < w.moving_pairs.size(); ++p) c.pair_dirty[p >> 6] |= std::uint64_t{1} << (p & 63);
+  c.group_clean.assign(w.moving_groups.size(), 0);
+  c.slot_candidates.resize(w.moving_bodies.size());
+  c.group_candidates.resize(w.moving_groups.size());
+  c.pairs_of_slot.resize(w.moving_bodies.size());
+  c.moving_box.resize(w.moving_bodies.size());
+  c.slot_changed.assign(w.moving_bodies.size(), 1);
+  c.near_groups.assign(w.moving_bodies.size(), 0);
+  c.group_box.resize(w.moving_groups.size());
+  for (const auto& [i, j] : w.moving_pairs) c.slot_pairs.emplace_back(c.slot_of_body[i], c.slot_of_body[j]);
+  for (std::size_t p = 0; p < w.moving_pairs.size(); ++p) {
+    c.pairs_of_slot[c.slot_of_body[w.moving_pairs[p].first]].push_back(static_cast<int>(p));
+    c.pairs_of_slot[c.slot_of_body[w.moving_pairs[p].second]].push_back(static_cast<int>(p));
+  }
+  c.group_of_slot.assign(w.moving_bodies.size(), 0);
+  for (std::size_t g = 0; g < w.moving_groups.size(); ++g) {
+    for (const int k : w.moving_groups[g]) c.group_of_slot[k] = static_cast<int>(g);
+  }
+  c.group_changed.assign(w.moving_groups.size(), 0);
+  c.group_pair_mask.assign(w.moving_groups.size(), std::vector<std::uint64_t>(c.pair_dirty.size(), 0));
+  for (std::size_t p = 0; p < c.slot_pairs.size(); ++p) {
+    for (const int k : {c.slot_pairs[p].first, c.slot_pairs[p].second}) {
+      c.group_pair_mask[c.group_of_slot[k]][p >> 6] |= std::uint64_t{1} << (p & 63);
+    }
+  }
 }
 
 QueryContext::~QueryContext() = default;
@@ -748,7 +984,7 @@ CollisionReport CheckState(const CollisionWorld& world, QueryContext& context, c
   CheckWorldMatches(world, context);
   ValidateQ(world, q);
   QueryContext::Impl& ctx = context.impl();
-  world.kinematics()->ComputeFramePoses(q, &ctx.poses);
+  PoseState(world, ctx, q);
   CollisionReport r = CheckPreparedPoses(world, context, ctx.poses, query, mode);
   if (!r.valid) r.state = DescribeState(world, q, query);
   return r;
@@ -759,7 +995,7 @@ bool IsStateValid(const CollisionWorld& world, QueryContext& context, const Join
   CheckWorldMatches(world, context);
   ValidateQ(world, q);
   QueryContext::Impl& ctx = context.impl();
-  world.kinematics()->ComputeFramePoses(q, &ctx.poses);
+  PoseState(world, ctx, q);
   return CheckPreparedPoses(world, context, ctx.poses, query, ReportMode::kFirstCollision).valid;
 }
 
@@ -768,7 +1004,7 @@ Clearance StateClearance(const CollisionWorld& world, QueryContext& context, con
   CheckWorldMatches(world, context);
   ValidateQ(world, q);
   QueryContext::Impl& ctx = context.impl();
-  world.kinematics()->ComputeFramePoses(q, &ctx.poses);
+  PoseState(world, ctx, q);
   return ClearanceOfPoses(world, context, ctx.poses, query, cutoff_m);
 }
 
@@ -791,6 +1027,7 @@ std::vector<BarDistance> BarNeighbourDistances(const CollisionWorld& world, Quer
   QueryContext::Impl& ctx = context.impl();
   const int bar = ResolveBar(world, bar_id, "distance query");
   const internal::BarData& bd = w.bars[bar];
+  ctx.held_valid = false;  // these capsules have nominal radii: not a held bar of a state query
   ctx.held.clear();
   for (int s = bd.first_seg; s < bd.first_seg + bd.num_segs; ++s) {
     const BarSeg& seg = w.segs[s];
@@ -861,7 +1098,7 @@ MotionCheck CheckMotion(const CollisionWorld& world, QueryContext& context, cons
     const double t = static_cast<double>(i) / m.num_steps;
     q = q_from + t * (q_to - q_from);
     if (i == m.num_steps) q = q_to;
-    kin.ComputeFramePoses(q, &ctx.poses);
+    PoseState(world, ctx, q);
     CollisionReport r = CheckPreparedPoses(world, context, ctx.poses, query, ReportMode::kFirstCollision);
     if (!r.valid) {
       r.state = DescribeState(world, q, query);

@@ -62,6 +62,15 @@ class CellKinematics {
   // X_CellFrame for every frame of the geometry, in its order. `q` has num_joints() entries.
   virtual void ComputeFramePoses(const JointVector& q,
                                  std::vector<geometry::RigidTransform>* X_CellFrame) const = 0;
+  // The same poses as ComputeFramePoses(q, X_CellFrame), bit for bit, given that *X_CellFrame
+  // holds the poses of q_prev (ComputeFramePoses or UpdateFramePoses of q_prev): an
+  // implementation may recompute only the frames of joints that differ from q_prev. The
+  // default recomputes every frame. Queries use it for consecutive states of one context.
+  virtual void UpdateFramePoses(const JointVector& q, const JointVector& q_prev,
+                                std::vector<geometry::RigidTransform>* X_CellFrame) const {
+    (void)q_prev;
+    ComputeFramePoses(q, X_CellFrame);
+  }
   // An upper bound (m) on how far any point of any body moves while q goes linearly from q_a to
   // q_b, including a payload held at robot r's TCP whose points lie within
   // payload_radius_m[r] of that TCP (0 when robot r carries nothing; may be empty).

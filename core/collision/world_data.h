@@ -99,21 +99,62 @@ class Bvh {
   template <typename Visit>
   bool Query(const Aabb& box, Visit&& visit) const {
     if (nodes_.empty()) return false;
+    const Box b{{box.lo.x(), box.lo.y(), box.lo.z()}, {box.hi.x(), box.hi.y(), box.hi.z()}};
+    const Node* nodes = nodes_.data();
+    const Node* items = items_.data();
     int stack[64];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-      const Node& n = nodes_[stack[--top]];
-      if (!Overlap(n, box)) continue;
+      const Node& n = nodes[stack[--top]];
+      if (!Overlap(n, b)) continue;
       if (n.count > 0) {
         for (int k = n.first; k < n.first + n.count; ++k) {
-          const Node& leaf = items_[k];
-          if (Overlap(leaf, box) && visit(leaf.first)) return true;
+          const Node& leaf = items[k];
+          if (Overlap(leaf, b) && visit(leaf.first)) return true;
         }
       } else {
         stack[top++] = n.first + 1;
         stack[top++] = n.first;
       }
+    }
+    return false;
+  }
+
+  // Appends to *positions the leaf-order position of every item whose box overlaps `box`,
+  // ascending (the order in which Query visits them).
+  void Collect(const Aabb& box, std::vector<int>* positions) const {
+    if (nodes_.empty()) return;
+    const Box b{{box.lo.x(), box.lo.y(), box.lo.z()}, {box.hi.x(), box.hi.y(), box.hi.z()}};
+    const Node* nodes = nodes_.data();
+    const Node* items = items_.data();
+    int stack[64];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& n = nodes[stack[--top]];
+      if (!Overlap(n, b)) continue;
+      if (n.count > 0) {
+        for (int k = n.first; k < n.first + n.count; ++k) {
+          if (Overlap(items[k], b)) positions->push_back(k);
+        }
+      } else {
+        stack[top++] = n.first + 1;
+        stack[top++] = n.first;
+      }
+    }
+  }
+
+  // Query(box, visit) answered from `positions`, the result of Collect(fat, ...) for a box
+  // `fat` that contains `box`: every item overlapping `box` overlaps `fat`, and a node's box
+  // contains its items' boxes, so this makes the same visit calls in the same order.
+  template <typename Visit>
+  bool QueryAmong(const std::vector<int>& positions, const Aabb& box, Visit&& visit) const {
+    const Box b{{box.lo.x(), box.lo.y(), box.lo.z()}, {box.hi.x(), box.hi.y(), box.hi.z()}};
+    const Node* items = items_.data();
+    for (const int k : positions) {
+      const Node& leaf = items[k];
+      if (Overlap(leaf, b) && visit(leaf.first)) return true;
     }
     return false;
   }
@@ -125,9 +166,14 @@ class Bvh {
     int first = 0;  // internal: index of the left child (right = first + 1); item: the item
     int count = 0;  // leaf: number of items (items_[first, first + count)); internal: 0
   };
-  static bool Overlap(const Node& n, const Aabb& b) {
-    return n.lo[0] <= b.hi.x() && b.lo.x() <= n.hi[0] && n.lo[1] <= b.hi.y() && b.lo.y() <= n.hi[1] &&
-           n.lo[2] <= b.hi.z() && b.lo.z() <= n.hi[2];
+  struct Box {
+    double lo[3];
+    double hi[3];
+  };
+  // The same test as Aabb::Overlaps (faces touching count), without branches.
+  static bool Overlap(const Node& n, const Box& b) {
+    return static_cast<bool>((n.lo[0] <= b.hi[0]) & (b.lo[0] <= n.hi[0]) & (n.lo[1] <= b.hi[1]) &
+                             (b.lo[1] <= n.hi[1]) & (n.lo[2] <= b.hi[2]) & (b.lo[2] <= n.hi[2]));
   }
   void BuildInto(std::vector<int>& order, const std::vector<Aabb>& boxes, int begin, int end, int index);
 

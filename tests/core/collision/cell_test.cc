@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <cstdio>
 #include <set>
 #include <string>
@@ -197,6 +198,87 @@ TEST(CellTest, CheckersAgreeExactlyOn10000RandomStatesWithRc6) {
               t0.held_invalid + t1.held_invalid, t0.with_held + t1.with_held);
   EXPECT_GT(invalid, 1000);
   EXPECT_LT(invalid, 9900);
+}
+
+// The broadphase context remembers between queries (frame poses of robots that did not move,
+// prims of bodies whose frame pose kept its bits, pairs and groups found clean, broadphase
+// candidates near each body: docs/decisions.md "Planner speed (2026-12-14)"). Walks of small
+// steps in which one robot at a time moves, with the query (bars present, held bar, tie) and
+// other kinds of query (clearance, neighbour distances, a bar alone) changing now and then,
+// must give at every step exactly the answers of a fresh broadphase context (first collision:
+// the same pair as without the memo) and of the brute-force checker (all collisions).
+TEST(CellTest, CheckersAgreeExactlyAlongWalksWhereOneRobotMovesAtATime) {
+  const kinematics::CellModel& cell = DefaultCell();
+  const CollisionWorld w = BuildCollisionWorld(cell, Rc6());
+  QueryContext fast(w, CheckerKind::kBroadphase);
+  geometry::RandomGenerator rng(20261214);
+  int states = 0, invalid = 0, motions_invalid = 0;
+  for (int walk = 0; walk < 24; ++walk) {
+    // Half the walks start at home (valid), half at a random state (mostly invalid).
+    CellQ q = walk % 2 == 0 ? cell.home() : RandomState(cell, rng);
+    StateQuery query{w.AllBars(), {}, {}};
+    // The bars out in every other stretch of 5 steps: at random walks those the start state
+    // touches (so robots that stand still meet them again when they come back), else half.
+    BarMask out_mask = w.AllBars();
+    if (walk % 2 == 1) {
+      QueryContext brute(w, CheckerKind::kBruteForce);
+      for (const CollisionPair& c : CheckState(w, brute, q, query, ReportMode::kAllCollisions).collisions) {
+        for (const BodyRef& ref : {c.a, c.b}) {
+          if (ref.type == BodyRef::Type::kBar) out_mask.set(ref.index, false);
+        }
+      }
+    } else {
+      for (int b = 0; b < w.num_bars(); ++b) out_mask.set(b, rng.Uniform01() < 0.5);
+    }
+    for (int step = 0; step < 60; ++step) {
+      const int r = (step / 20 + walk) % 3;  // 20 steps of one robot, then the next
+      CellQ q_next = q;
+      for (int j = 0; j < kinematics::kDofPerRobot; ++j) {
+        // Home is folded (link_1 close to link_3 and link_4): walks from home keep joints 2, 3.
+        if (walk % 2 == 0 && (j == 4 || j == 5)) continue;
+        q_next[r * kinematics::kDofPerRobot + j] += rng.Uniform(-0.04, 0.04);
+      }
+      if (step % 10 == 5) query.present = out_mask;
+      if (step % 10 == 0) query.present = w.AllBars();
+      if (step % 20 == 11) {
+        const int b = static_cast<int>(rng.UniformInt(0, w.num_bars() - 1));
+        query.held = rng.Uniform01() < 0.5
+                         ? std::optional<HeldBar>(HeldBar::InCell(w.bar_id(b), w.X_CellRebar(b), {0, 1}))
+                         : std::optional<HeldBar>(HeldBar::AtTcp(
+                               w.bar_id(b), 0, geometry::RigidTransform(Eigen::Vector3d(0.05, 0, 0)), {0}));
+      }
+      if (step % 20 == 17) query.held.reset();
+      if (step % 25 == 3) query.tie = ActiveTie{w.bar_id(step % 7), w.bar_id(step % 7 + 1), 2};
+      if (step % 25 == 13) query.tie.reset();
+      if (step % 9 == 4) (void)StateClearance(w, fast, q_next, query, 0.05);
+      if (step % 13 == 6) (void)BarNeighbourDistances(w, fast, w.bar_id(3), w.X_CellRebar(3), query.present, 0.02);
+      if (step % 17 == 8) (void)CheckBarPose(w, fast, w.bar_id(5), w.X_CellRebar(5), query.present);
+      QueryContext fresh(w, CheckerKind::kBroadphase);
+      QueryContext brute(w, CheckerKind::kBruteForce);
+      const std::string where = "walk " + std::to_string(walk) + " step " + std::to_string(step);
+      const CollisionReport first = CheckState(w, fast, q_next, query, ReportMode::kFirstCollision);
+      ASSERT_EQ(first.Describe(), CheckState(w, fresh, q_next, query, ReportMode::kFirstCollision).Describe()) << where;
+      const CollisionReport all = CheckState(w, fast, q_next, query, ReportMode::kAllCollisions);
+      const CollisionReport all_brute = CheckState(w, brute, q_next, query, ReportMode::kAllCollisions);
+      ASSERT_EQ(all.Describe(), all_brute.Describe()) << where;
+      ASSERT_EQ(first.valid, all_brute.valid) << where;
+      ASSERT_EQ(IsStateValid(w, fast, q_next, query), all_brute.valid) << where;
+      invalid += all_brute.valid ? 0 : 1;
+      const MotionOptions mo;
+      QueryContext fresh_motion(w, CheckerKind::kBroadphase);
+      const MotionCheck ma = CheckMotion(w, fast, q, q_next, query, mo);
+      const MotionCheck mb = CheckMotion(w, fresh_motion, q, q_next, query, mo);
+      ASSERT_EQ(ma.valid, mb.valid) << where;
+      ASSERT_EQ(ma.first_invalid_step, mb.first_invalid_step) << where;
+      ASSERT_EQ(ma.report.Describe(), mb.report.Describe()) << where;
+      motions_invalid += mb.valid ? 0 : 1;
+      ++states;
+      q = q_next;
+    }
+  }
+  std::printf("walks: %d states, %d invalid, %d invalid motions\n", states, invalid, motions_invalid);
+  EXPECT_GT(invalid, 50);
+  EXPECT_LT(invalid, states - 50);
 }
 
 TEST(CellTest, NeighbourDistancesMatchTheSegmentDistanceOfTheCentrelines) {
