@@ -120,6 +120,12 @@ class Planner {
                                                 model::RobotIndex robot, bool middle_follows,
                                                 const BarScene& scene, MotionKind* motion,
                                                 std::string* why);
+  // A free move of the tying robot (the placing robots fixed) from `from` to q_goal: FreeMove,
+  // and when it finds no path, the same through a via state with the tying arm folded high
+  // (each leg its own FreeMove).
+  std::optional<std::vector<Waypoint>> TyingMove(const Waypoint& from, const CellQ& q_goal,
+                                                 const BarScene& scene, MotionKind* motion,
+                                                 std::string* why);
   // Robot r from wherever it is back above its grip (free move) and onto it (linear).
   bool ReturnAndRegrasp(model::RobotIndex r, bool middle_follows);
   // One tie configuration: robot 1 at the tie's approach, and the dense linear path in.
@@ -704,6 +710,13 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     lower[0] = std::min(lower[0], std::min(from.q[o], q_goal[o]));
     upper[0] = std::max(upper[0], std::max(from.q[o], q_goal[o]));
   }
+  if (robot == kTyingRobot && p_.tying_rrt_free_j6) {
+    // Joint 6 turns the tying tool about its own axis, which changes no collision (see
+    // PlannerParams::tying_rrt_free_j6): sample it only between its start and goal values.
+    const double a = from.q[o + 8], b = q_goal[o + 8];
+    lower[8] = std::min(a, b);
+    upper[8] = std::max(a, b);
+  }
   const CellQ base = from.q;
   auto lift = [&](const Eigen::VectorXd& x) {
     CellQ q = base;
@@ -727,19 +740,24 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     stats_.collision_checks += mc.num_steps + 1;
     return mc.valid;
   };
-  const Uniform01 uniform = [this] { return rng_.Uniform01(); };
+  // The RRT and its shortcutting draw from a generator of their own, keyed by one draw of the
+  // bar's: however many samples a solve takes, the phases after it see the same random stream
+  // (tuning the RRT does not reshuffle the transport search's samples).
+  geometry::RandomGenerator rrt_rng = geometry::RandomGenerator::FromKey(rng_.NextU64());
+  const Uniform01 uniform = [&rrt_rng] { return rrt_rng.Uniform01(); };
   ++stats_.rrt_calls;
+  const RrtParams& rrt_params = robot == kTyingRobot ? p_.tying_rrt : p_.rrt;
   RrtResult rrt = PlanRrtConnect(lower, upper, Eigen::VectorXd(from.q.segment<kRobotDof>(o)),
                                  Eigen::VectorXd(q_goal.segment<kRobotDof>(o)), state_valid,
-                                 motion_valid, uniform, p_.rrt, stop_);
+                                 motion_valid, uniform, rrt_params, stop_);
   stats_.rrt_iterations += rrt.iterations;
   if (!rrt.solved) {
     *why = rrt.cancelled ? "cancelled" : "RRT-Connect found no path in " +
-                                             std::to_string(p_.rrt.max_iterations) + " iterations";
+                                             std::to_string(rrt_params.max_iterations) + " iterations";
     return std::nullopt;
   }
   const std::vector<Eigen::VectorXd> sparse =
-      ShortcutPath(rrt.path, motion_valid, uniform, p_.rrt.shortcut_attempts);
+      ShortcutPath(rrt.path, motion_valid, uniform, rrt_params.shortcut_attempts);
   std::vector<Waypoint> dense{from};
   for (std::size_t i = 1; i < sparse.size(); ++i) {
     CellQ goal = i + 1 == sparse.size() ? q_goal : lift(sparse[i]);
@@ -753,6 +771,44 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
   }
   *motion = MotionKind::kFreeSpace;
   return dense;
+}
+
+std::optional<std::vector<Waypoint>> Planner::TyingMove(const Waypoint& from, const CellQ& q_goal,
+                                                        const BarScene& scene, MotionKind* motion,
+                                                        std::string* why) {
+  auto direct = FreeMove(from, q_goal, kTyingRobot, false, scene, motion, why);
+  if (direct || *why == "cancelled" || !p_.tie.via_folded) return direct;
+  const std::string why_direct = *why;
+  const int o = RobotOffset(kTyingRobot);
+  const double z_top = cell_.joint_limits()[static_cast<std::size_t>(o + 2)].upper;
+  const CellQ folded = Idle(from.q);
+  std::vector<CellQ> vias;
+  for (const CellQ* at : {&from.q, &q_goal}) {
+    CellQ v = *at;
+    v[o + 2] = z_top;
+    v.segment<6>(o + 3) = folded.segment<6>(o + 3);
+    vias.push_back(v);
+  }
+  for (const CellQ& v : vias) {
+    if (!StateValid(v, scene, from.X_CellBar)) continue;
+    MotionKind m1 = MotionKind::kJoint, m2 = MotionKind::kJoint;
+    std::string w;
+    auto leg1 = FreeMove(from, v, kTyingRobot, false, scene, &m1, &w);
+    if (!leg1) {
+      if (w == "cancelled") { *why = w; return std::nullopt; }
+      continue;
+    }
+    auto leg2 = FreeMove(leg1->back(), q_goal, kTyingRobot, false, scene, &m2, &w);
+    if (!leg2) {
+      if (w == "cancelled") { *why = w; return std::nullopt; }
+      continue;
+    }
+    leg1->insert(leg1->end(), leg2->begin() + 1, leg2->end());
+    *motion = MotionKind::kFreeSpace;
+    return leg1;
+  }
+  *why = why_direct + ", nor through its arm folded at the top of the gantry travel above the start or the goal";
+  return std::nullopt;
 }
 
 bool Planner::ReturnAndRegrasp(model::RobotIndex r, bool middle_follows) {
@@ -1105,7 +1161,7 @@ bool Planner::PlanTiePhase() {
     CellQ goal = cur_.q;
     goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) =
         q_app.segment<kRobotDof>(RobotOffset(kTyingRobot));
-    auto path = FreeMove(cur_, goal, kTyingRobot, false, scene, &motion, &why);
+    auto path = TyingMove(cur_, goal, scene, &motion, &why);
     if (!path) {
       plan_.failed_tie = tie.id;
       return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
@@ -1152,7 +1208,7 @@ bool Planner::PlanTiePhase() {
     const BarScene scene{gripping_now_, false, nullptr};
     MotionKind motion = MotionKind::kJoint;
     std::string why;
-    auto path = FreeMove(cur_, q_safe, kTyingRobot, false, scene, &motion, &why);
+    auto path = TyingMove(cur_, q_safe, scene, &motion, &why);
     if (!path) {
       return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
                   "robot 2 cannot go back to its safe place from tie #" +

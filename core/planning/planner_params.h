@@ -59,6 +59,13 @@ struct TieParams {
   // the instructions leave holding the bar, a placing robot lets go earlier (never later than
   // instructed, and only after two ties hold the bar) and that tie moves after the release.
   bool derive_releases = true;
+  // When the tying robot finds no free path between two ties (or from the last to its safe
+  // place), try again through a via state: its arm folded (the waiting arm) with the gantry at
+  // the top of its travel, above the start's gantry x, y and then above the goal's, each leg its
+  // own free move. On rc1 on its jig the hard moves are from one side of the beam round to the
+  // other, past the arm that holds the stirrup; two legs with one narrow end each solve where
+  // one RRT with two narrow ends did not (docs/decisions.md, "Tie paths (2026-12-14)").
+  bool via_folded = true;
 };
 
 // Pick-and-place search (seed §5.4).
@@ -81,6 +88,17 @@ struct PlannerParams {
   TieParams tie;
   TransportParams transport;
   RrtParams rrt;
+  // RRT-Connect of the tying robot (the paths between ties, and to and from them). Its budget is
+  // 8000 iterations, not 4000: with joint 6 free (below), 42 tie-path RRT calls on rc1 on its
+  // jig that were given 20 000 needed at most 5 666, four of them more than 3 000 (the tail
+  // that failed at 4 000). A larger budget changes no path found within the smaller one.
+  RrtParams tying_rrt{8000, 0.5, 60};
+  // Joint 6 turns the tying tool about its own axis. The tool is a capsule on that axis and the
+  // flange (link_6) a sphere on it, so J6 changes no collision; the RRT samples J6 only between
+  // its start and goal values instead of over ±360° (uniform J6 samples made most of every
+  // extension a turn of the tool about itself). Every state and motion is still checked: for a
+  // tool that is not symmetric this only narrows the search.
+  bool tying_rrt_free_j6 = true;
   // Gantry y of the tying robot while it waits (x at the midpoint of the outer robots, z and
   // arm at the cell's safe position): the far side of the table, out of the corridor the bars
   // travel through between the cage and the fixture (the cell's safe y, 2.7 m, lies in it).
