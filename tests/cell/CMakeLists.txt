@@ -11,4 +11,6 @@ target_compile_definitions(test_cell PRIVATE
   REBARCELL_BINARY_DIR="${PROJECT_BINARY_DIR}"
   REBARCELL_SHARED_DIR_DEFAULT="${REBARCELL_SHARED_DIR}")
 add_dependencies(test_cell rebarcell rebarcell-cell rebarcell-server)
-gtest_discover_tests(test_cell TEST_PREFIX "cell." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# 1200 s: the rc1-jig end-to-end test plans 30 bars on the server first (about 100 s on two
+# cores, more when ctest runs other tests beside it); a timeout guards against a hang only.
+gtest_discover_tests(test_cell TEST_PREFIX "cell." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)

@@ -4,8 +4,11 @@
 // exactly once (cell_seq 1..N, no gap, no duplicate), also when the cell's connection drops and
 // the cell crashes in the middle, and when the server is killed with kill -9 during the build.
 //
-// The cage: the generated cage `mini` (a 7-bar mat, 11 ties; `rebarcell cage generate mini`),
-// which plans completely and verifies, because no reference cage does yet (/work/helpers/STATUS.md).
+// The cages: rc1 on its beam jig (`rebarcell cage generate rc1 --variant jig`, 30 bars, 139 ties,
+// planned in cells/beam-jig.json: docs/decisions.md "rc1 on a beam jig") is built once, with the
+// cell's connection dropped and the cell crashed in the middle; the generated mat `mini` (7 bars,
+// 11 ties), which plans in a few seconds, serves the other faults (server kill -9, a failed tie
+// and the replanned rest), each of which plans its cage afresh.
 #include <algorithm>
 #include <numeric>
 
@@ -86,6 +89,75 @@ class CellEndToEnd : public ::testing::Test {
   formats::ProgramDocument program_;
   double duration_s_ = 0.0;
 };
+
+// rc1 on its jig, end to end: the server plans the 30 bars (seed 1, two threads), the plan is
+// verified and approved; the cell builds it with its connection dropped at 30 % and a crash at
+// 60 % of the program, restarts with the same state directory, and completes. Every bar ends
+// tied and the server applied every cell event exactly once.
+TEST(CellEndToEndRc1, JigBuildsEveryBarThroughADisconnectAndACrash) {
+  ASSERT_TRUE(std::filesystem::exists(kBin + "rebarcell-cell")) << "build rebarcell-cell first";
+  TempDir dir;
+  const std::string db = dir.File("rebarcell.db");
+  const std::string engineer = CreateToken(dir, db, "engineer");
+  const std::string viewer = CreateToken(dir, db, "viewer");
+  const std::string cell_token = CreateToken(dir, db, "cell", "cell-1");
+  std::string out;
+  ASSERT_EQ(RunCommand({kBin + "rebarcell", "cage", "generate", "rc1", "--variant", "jig", "-o", dir.File("rc1-jig.json")}, out,
+                       dir.File("gen.log")),
+            0)
+      << out;
+  ServerProcess server(dir, db, FreePort(), "beam-jig.json");
+  // A hang guard, not a performance check: planning rc1-jig takes about 100 s on two cores.
+  const ApprovedPlan plan = PlanAndApprove(server.port(), engineer, dir.File("rc1-jig.json"), std::chrono::seconds(1800));
+  ASSERT_GT(plan.plan_id, 0);
+  ASSERT_EQ(plan.bars, 30) << plan.report.dump();
+  auto p = Http(server.port(), "GET", "/api/v1/plans/" + std::to_string(plan.plan_id) + "/program?format=json", engineer);
+  ASSERT_EQ(p.status, 200) << p.body;
+  const auto read = formats::ReadProgramJson(p.body);
+  ASSERT_TRUE(read.document);
+  const formats::ProgramDocument& program = *read.document;
+  ASSERT_EQ(program.bars.size(), 30u);
+  const double duration_s = BuildTimeline(program, {}).back().t_s;
+  auto cell_args = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = {kBin + "rebarcell-cell", "--server", server.url(), "--token", cell_token, "--cell", "cell-1",
+                                  "--state-dir", dir.File("cell-state"), "--time-scale", "400", "--once",
+                                  "--backoff-max-s", "1"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  const std::vector<std::string> faults = {"--disconnect-at-s", std::to_string(0.3 * duration_s), "--disconnect-for-s", "1",
+                                           "--crash-at-s",      std::to_string(0.6 * duration_s)};
+  {
+    Process cell(cell_args(faults), dir.File("cell.log"));
+    ASSERT_EQ(cell.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCrashed)) << ReadText(dir.File("cell.log"));
+  }
+  Process again(cell_args(faults), dir.File("cell.log"));
+  ASSERT_EQ(again.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCompleted)) << ReadText(dir.File("cell.log"));
+  EXPECT_NE(ReadText(dir.File("cell.log")).find("resuming execution"), std::string::npos);
+
+  auto t = Http(server.port(), "GET", "/api/v1/cages/" + std::to_string(plan.cage_id) + "/twin", viewer);
+  ASSERT_EQ(t.status, 200) << t.body;
+  const json twin = json::parse(t.body);
+  ASSERT_EQ(twin["bars"].size(), 30u) << twin.dump();
+  int ties = 0;
+  for (const auto& b : twin["bars"]) {
+    EXPECT_EQ(b["state"], "tied") << b.dump();
+    EXPECT_EQ(b["ties_done"], b["ties_total"]) << b.dump();
+    ties += b["ties_done"].get<int>();
+  }
+  EXPECT_EQ(ties, 139);
+  ASSERT_TRUE(twin["execution"].is_object()) << twin.dump();
+  EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
+  const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
+  const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
+  EXPECT_GT(last, 2 * 30 + 139);
+  const auto seqs = StreamCellSeqs(server.port(), viewer, execution);
+  std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
+  std::iota(expected.begin(), expected.end(), 1);
+  std::vector<std::int64_t> sorted = seqs;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(sorted, expected) << "the server's events are not cell_seq 1.." << last << " exactly once each";
+}
 
 TEST_F(CellEndToEnd, BuildsEveryBarAndTheServerAppliesEachEventOnce) {
   Process cell(CellArgs(100.0), dir_.File("cell.log"));

@@ -132,13 +132,17 @@ inline HttpResponse Http(std::uint16_t port, const std::string& method, const st
   return c.Send(method, target, body, std::chrono::seconds(30), headers);
 }
 
-// rebarcell-server as a child process on 127.0.0.1:`port` over `db`.
+// rebarcell-server as a child process on 127.0.0.1:`port` over `db`, serving the cell file
+// `cell` (in cells/).
 class ServerProcess {
  public:
-  ServerProcess(const TempDir& dir, std::string db, std::uint16_t port) : dir_(dir), db_(std::move(db)), port_(port) { Start(); }
+  ServerProcess(const TempDir& dir, std::string db, std::uint16_t port, std::string cell = "default.json")
+      : dir_(dir), db_(std::move(db)), port_(port), cell_(std::move(cell)) {
+    Start();
+  }
   void Start() {
     process_.emplace(std::vector<std::string>{kBin + "rebarcell-server", "--db", db_, "--port", std::to_string(port_), "--workers",
-                                              "1", "--access-log", "off", "--cell", kSource + "/cells/default.json", "--web",
+                                              "1", "--access-log", "off", "--cell", kSource + "/cells/" + cell_, "--web",
                                               kSource + "/web"},
                      dir_.File("server.log"));
     for (int i = 0; i < 300; ++i) {
@@ -156,6 +160,7 @@ class ServerProcess {
   const TempDir& dir_;
   std::string db_;
   std::uint16_t port_;
+  std::string cell_;
   std::optional<Process> process_;
 };
 
@@ -181,7 +186,8 @@ struct ApprovedPlan {
 // Uploads `cage_file`, plans it with the server's real planner (seed 1), requires the report to
 // say verified, and approves it with its ETag; the server must then serve the JSON program it
 // made at approval. Fails the test (ADD_FAILURE, plan_id 0) on any step.
-inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engineer, const std::string& cage_file) {
+inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engineer, const std::string& cage_file,
+                                   std::chrono::seconds planning_limit = std::chrono::seconds(120)) {
   ApprovedPlan out;
   auto up = Http(port, "POST", "/api/v1/cages?name=cell-test", engineer, ReadText(cage_file));
   if (up.status != 201) {
@@ -197,7 +203,8 @@ inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engine
   }
   const std::string job_url = "/api/v1/jobs/" + std::to_string(json::parse(job.body)["id"].get<std::int64_t>());
   json j;
-  for (int i = 0; i < 2400; ++i) {
+  const auto give_up = std::chrono::steady_clock::now() + planning_limit;
+  while (std::chrono::steady_clock::now() < give_up) {
     auto r = Http(port, "GET", job_url, engineer);
     j = json::parse(r.body, nullptr, false);
     const std::string state = j.is_object() ? j.value("state", "") : "";
