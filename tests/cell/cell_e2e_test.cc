@@ -90,11 +90,14 @@ class CellEndToEnd : public ::testing::Test {
   double duration_s_ = 0.0;
 };
 
-// rc1 on its jig, end to end: the server plans the 30 bars (seed 1, two threads), the plan is
-// verified and approved; the cell builds it with its connection dropped at 30 % and a crash at
-// 60 % of the program, restarts with the same state directory, and completes. Every bar ends
-// tied and the server applied every cell event exactly once.
-TEST(CellEndToEndRc1, JigBuildsEveryBarThroughADisconnectAndACrash) {
+// rc1 on its jig, end to end, with every fault on one plan (planning the 30 bars once): the
+// server plans them (seed 1, two threads), the plan is verified and approved. The cell builds it
+// with its connection dropped at 30 % and a crash at 60 % of the program, restarts with the same
+// state directory, and the program's last tie fails: the execution pauses there with every other
+// bar tied. Replanning the rest gives a verified plan of exactly that bar; approved, the cell
+// builds it while the server is killed with kill -9 and restarted. Every bar ends tied, 139 ties,
+// and the server applied the cell events of the execution that completed exactly once.
+TEST(CellEndToEndRc1, JigBuildsThroughADisconnectACrashAFailedTieAndAServerKill) {
   ASSERT_TRUE(std::filesystem::exists(kBin + "rebarcell-cell")) << "build rebarcell-cell first";
   TempDir dir;
   const std::string db = dir.File("rebarcell.db");
@@ -118,26 +121,105 @@ TEST(CellEndToEndRc1, JigBuildsEveryBarThroughADisconnectAndACrash) {
   const formats::ProgramDocument& program = *read.document;
   ASSERT_EQ(program.bars.size(), 30u);
   const double duration_s = BuildTimeline(program, {}).back().t_s;
-  auto cell_args = [&](std::vector<std::string> extra) {
+  std::optional<model::TieId> last_tie;
+  model::RebarId last_bar;
+  for (const auto& b : program.bars)
+    for (const auto& st : b.steps)
+      if (st.kind == formats::ProgramStepKind::kTie) last_tie = st.tie, last_bar = b.bar;
+  ASSERT_TRUE(last_tie);
+  auto cell_args = [&](const std::string& time_scale, std::vector<std::string> extra) {
     std::vector<std::string> a = {kBin + "rebarcell-cell", "--server", server.url(), "--token", cell_token, "--cell", "cell-1",
-                                  "--state-dir", dir.File("cell-state"), "--time-scale", "400", "--once",
+                                  "--state-dir", dir.File("cell-state"), "--time-scale", time_scale, "--once",
                                   "--backoff-max-s", "1"};
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   };
+  const std::string log = dir.File("cell.log");
   const std::vector<std::string> faults = {"--disconnect-at-s", std::to_string(0.3 * duration_s), "--disconnect-for-s", "1",
-                                           "--crash-at-s",      std::to_string(0.6 * duration_s)};
+                                           "--crash-at-s",      std::to_string(0.6 * duration_s),
+                                           "--fail-tie",        std::to_string(last_tie->value())};
   {
-    Process cell(cell_args(faults), dir.File("cell.log"));
-    ASSERT_EQ(cell.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCrashed)) << ReadText(dir.File("cell.log"));
+    Process cell(cell_args("400", faults), log);
+    ASSERT_EQ(cell.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCrashed)) << ReadText(log);
   }
-  Process again(cell_args(faults), dir.File("cell.log"));
-  ASSERT_EQ(again.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCompleted)) << ReadText(dir.File("cell.log"));
-  EXPECT_NE(ReadText(dir.File("cell.log")).find("resuming execution"), std::string::npos);
+  {
+    Process again(cell_args("400", faults), log);
+    ASSERT_EQ(again.Wait(std::chrono::seconds(120)), std::optional<int>(kExitStopped)) << ReadText(log);
+  }
+  EXPECT_NE(ReadText(log).find("connection dropped"), std::string::npos) << ReadText(log);
+  EXPECT_NE(ReadText(log).find("resuming execution"), std::string::npos) << ReadText(log);
 
-  auto t = Http(server.port(), "GET", "/api/v1/cages/" + std::to_string(plan.cage_id) + "/twin", viewer);
-  ASSERT_EQ(t.status, 200) << t.body;
-  const json twin = json::parse(t.body);
+  const std::string twin_url = "/api/v1/cages/" + std::to_string(plan.cage_id) + "/twin";
+  // Every cell_seq 1..last of `execution` applied exactly once.
+  auto expect_each_event_once = [&](const json& twin) {
+    const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
+    const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
+    const auto seqs = StreamCellSeqs(server.port(), viewer, execution);
+    std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
+    std::iota(expected.begin(), expected.end(), 1);
+    std::vector<std::int64_t> sorted = seqs;
+    std::sort(sorted.begin(), sorted.end());
+    EXPECT_EQ(sorted, expected) << "execution " << execution << ": the events are not cell_seq 1.." << last << " exactly once each";
+    return last;
+  };
+  json twin = json::parse(Http(server.port(), "GET", twin_url, viewer).body);
+  ASSERT_EQ(twin["execution"]["state"], "paused") << twin.dump();
+  EXPECT_EQ(twin["execution"]["pause"]["kind"], "tie_failed") << twin.dump();
+  EXPECT_EQ(twin["execution"]["pause"]["tie"], last_tie->value()) << twin.dump();
+  ASSERT_EQ(twin["bars"].size(), 30u) << twin.dump();
+  for (const auto& b : twin["bars"]) EXPECT_EQ(b["state"], b["bar"] == last_bar.value() ? "failed" : "tied") << b.dump();
+  // The event stream of a paused execution has no final event to read up to, so its events are
+  // checked by count: the server's last cell_seq is the number of events the cell sent (through
+  // the dropped connection and the crash) and had acknowledged; the completed execution's are
+  // checked one by one below.
+  const std::int64_t last_seq = twin["execution"]["last_cell_seq"].get<std::int64_t>();
+  EXPECT_GT(last_seq, 2 * 29 + 138);
+  const std::string sent = " events sent, every one acknowledged";
+  const std::string text = ReadText(log);
+  const std::size_t at = text.rfind(sent);
+  ASSERT_NE(at, std::string::npos) << text;
+  const std::size_t from = text.find_last_of(' ', at - 1) + 1;
+  EXPECT_EQ(std::stoll(text.substr(from, at - from)), last_seq) << text.substr(from, at - from + sent.size());
+
+  // Replan the rest: exactly the failed bar, verified, approved.
+  const std::int64_t paused = twin["execution"]["id"].get<std::int64_t>();
+  auto job = Http(server.port(), "POST", "/api/v1/executions/" + std::to_string(paused) + "/replan", engineer,
+                  R"({"seed":1,"threads":2})");
+  ASSERT_EQ(job.status, 202) << job.body;
+  const std::string job_url = "/api/v1/jobs/" + std::to_string(json::parse(job.body)["id"].get<std::int64_t>());
+  json j = json::object();
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(900);  // hang guard
+  while (std::chrono::steady_clock::now() < give_up && j.value("state", "") != "succeeded" && j.value("state", "") != "failed") {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    j = json::parse(Http(server.port(), "GET", job_url, engineer).body, nullptr, false);
+    if (!j.is_object()) j = json::object();
+  }
+  ASSERT_EQ(j.value("state", ""), "succeeded") << j.dump();
+  const std::string plan_url = "/api/v1/plans/" + std::to_string(j["plan_id"].get<std::int64_t>());
+  auto replan = Http(server.port(), "GET", plan_url, engineer);
+  const json report = json::parse(replan.body)["report"];
+  ASSERT_EQ(report.value("verified", false), true) << report.dump();
+  EXPECT_EQ(report["replan"]["bars"], json::array({last_bar.value()})) << report.dump();
+  ASSERT_EQ(Http(server.port(), "POST", plan_url + "/approve", engineer, "", {{"If-Match", replan.Header("etag")}}).status, 200);
+
+  // The cell builds the rest (in real time / 10, a few seconds); kill -9 the server once the bar
+  // is under way, restart it: the cell resends what was not acknowledged.
+  Process cell(cell_args("10", {}), log);
+  bool started = false;
+  for (int i = 0; i < 3000 && !started; ++i) {
+    const json t = json::parse(Http(server.port(), "GET", twin_url, viewer).body, nullptr, false);
+    if (t.is_object() && t.contains("bars"))
+      for (const auto& b : t["bars"])
+        started = started || (b["bar"] == last_bar.value() && b["state"] != "failed" && b["state"] != "approved");
+    if (!started) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(started) << ReadText(log);
+  server.KillNine();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  server.Start();
+  ASSERT_EQ(cell.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCompleted)) << ReadText(log);
+
+  twin = json::parse(Http(server.port(), "GET", twin_url, viewer).body);
   ASSERT_EQ(twin["bars"].size(), 30u) << twin.dump();
   int ties = 0;
   for (const auto& b : twin["bars"]) {
@@ -148,15 +230,7 @@ TEST(CellEndToEndRc1, JigBuildsEveryBarThroughADisconnectAndACrash) {
   EXPECT_EQ(ties, 139);
   ASSERT_TRUE(twin["execution"].is_object()) << twin.dump();
   EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
-  const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
-  const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
-  EXPECT_GT(last, 2 * 30 + 139);
-  const auto seqs = StreamCellSeqs(server.port(), viewer, execution);
-  std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
-  std::iota(expected.begin(), expected.end(), 1);
-  std::vector<std::int64_t> sorted = seqs;
-  std::sort(sorted.begin(), sorted.end());
-  EXPECT_EQ(sorted, expected) << "the server's events are not cell_seq 1.." << last << " exactly once each";
+  EXPECT_GT(expect_each_event_once(twin), 2);
 }
 
 TEST_F(CellEndToEnd, BuildsEveryBarAndTheServerAppliesEachEventOnce) {
