@@ -9,8 +9,6 @@
 // cell's connection dropped and the cell crashed in the middle; the generated mat `mini` (7 bars,
 // 11 ties), which plans in a few seconds, serves the other faults (server kill -9, a failed tie
 // and the replanned rest), each of which plans its cage afresh.
-#include <algorithm>
-#include <numeric>
 
 #include "core/formats/program_json.h"
 #include "tests/cell/cell_test_util.h"
@@ -21,6 +19,19 @@ namespace rebarcell::cell {
 namespace {
 
 using namespace testing;
+
+// The program's last tie and its bar.
+struct LastTieOf {
+  std::optional<model::TieId> tie;
+  model::RebarId bar;
+};
+LastTieOf LastTie(const formats::ProgramDocument& program) {
+  LastTieOf out;
+  for (const auto& b : program.bars)
+    for (const auto& st : b.steps)
+      if (st.kind == formats::ProgramStepKind::kTie) out = {st.tie, b.bar};
+  return out;
+}
 
 class CellEndToEnd : public ::testing::Test {
  protected:
@@ -61,23 +72,10 @@ class CellEndToEnd : public ::testing::Test {
     auto t = Http(server_->port(), "GET", "/api/v1/cages/" + std::to_string(plan_.cage_id) + "/twin", viewer_);
     ASSERT_EQ(t.status, 200) << t.body;
     const json twin = json::parse(t.body);
-    ASSERT_EQ(twin["bars"].size(), program_.bars.size()) << twin.dump();
-    for (const auto& b : twin["bars"]) {
-      EXPECT_EQ(b["state"], "tied") << b.dump();
-      EXPECT_EQ(b["ties_done"], b["ties_total"]) << b.dump();
-    }
-    ASSERT_TRUE(twin["execution"].is_object()) << twin.dump();
-    EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
-    const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
-    const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
+    ExpectEveryBarTied(twin, program_.bars.size());
+    ASSERT_TRUE(twin["execution"].is_object());
+    const std::int64_t last = ExpectEachEventOnce(server_->port(), viewer_, twin);
     EXPECT_GT(last, static_cast<std::int64_t>(min_events ? min_events : 2 * program_.bars.size()));
-    const auto seqs = StreamCellSeqs(server_->port(), viewer_, execution);
-    std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
-    std::iota(expected.begin(), expected.end(), 1);
-    std::vector<std::int64_t> sorted = seqs;
-    std::sort(sorted.begin(), sorted.end());
-    EXPECT_EQ(sorted, expected) << "the server's events for execution " << execution
-                                << " are not cell_seq 1.." << last << " exactly once each";
   }
 
   std::string CellLog() const { return ReadText(dir_.File("cell.log")); }
@@ -121,11 +119,7 @@ TEST(CellEndToEndRc1, JigBuildsThroughADisconnectACrashAFailedTieAndAServerKill)
   const formats::ProgramDocument& program = *read.document;
   ASSERT_EQ(program.bars.size(), 30u);
   const double duration_s = BuildTimeline(program, {}).back().t_s;
-  std::optional<model::TieId> last_tie;
-  model::RebarId last_bar;
-  for (const auto& b : program.bars)
-    for (const auto& st : b.steps)
-      if (st.kind == formats::ProgramStepKind::kTie) last_tie = st.tie, last_bar = b.bar;
+  const auto [last_tie, last_bar] = LastTie(program);
   ASSERT_TRUE(last_tie);
   auto cell_args = [&](const std::string& time_scale, std::vector<std::string> extra) {
     std::vector<std::string> a = {kBin + "rebarcell-cell", "--server", server.url(), "--token", cell_token, "--cell", "cell-1",
@@ -150,18 +144,6 @@ TEST(CellEndToEndRc1, JigBuildsThroughADisconnectACrashAFailedTieAndAServerKill)
   EXPECT_NE(ReadText(log).find("resuming execution"), std::string::npos) << ReadText(log);
 
   const std::string twin_url = "/api/v1/cages/" + std::to_string(plan.cage_id) + "/twin";
-  // Every cell_seq 1..last of `execution` applied exactly once.
-  auto expect_each_event_once = [&](const json& twin) {
-    const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
-    const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
-    const auto seqs = StreamCellSeqs(server.port(), viewer, execution);
-    std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
-    std::iota(expected.begin(), expected.end(), 1);
-    std::vector<std::int64_t> sorted = seqs;
-    std::sort(sorted.begin(), sorted.end());
-    EXPECT_EQ(sorted, expected) << "execution " << execution << ": the events are not cell_seq 1.." << last << " exactly once each";
-    return last;
-  };
   json twin = json::parse(Http(server.port(), "GET", twin_url, viewer).body);
   ASSERT_EQ(twin["execution"]["state"], "paused") << twin.dump();
   EXPECT_EQ(twin["execution"]["pause"]["kind"], "tie_failed") << twin.dump();
@@ -187,13 +169,7 @@ TEST(CellEndToEndRc1, JigBuildsThroughADisconnectACrashAFailedTieAndAServerKill)
                   R"({"seed":1,"threads":2})");
   ASSERT_EQ(job.status, 202) << job.body;
   const std::string job_url = "/api/v1/jobs/" + std::to_string(json::parse(job.body)["id"].get<std::int64_t>());
-  json j = json::object();
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(900);  // hang guard
-  while (std::chrono::steady_clock::now() < give_up && j.value("state", "") != "succeeded" && j.value("state", "") != "failed") {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    j = json::parse(Http(server.port(), "GET", job_url, engineer).body, nullptr, false);
-    if (!j.is_object()) j = json::object();
-  }
+  const json j = WaitForJob(server.port(), engineer, job_url, std::chrono::seconds(900));
   ASSERT_EQ(j.value("state", ""), "succeeded") << j.dump();
   const std::string plan_url = "/api/v1/plans/" + std::to_string(j["plan_id"].get<std::int64_t>());
   auto replan = Http(server.port(), "GET", plan_url, engineer);
@@ -220,17 +196,9 @@ TEST(CellEndToEndRc1, JigBuildsThroughADisconnectACrashAFailedTieAndAServerKill)
   ASSERT_EQ(cell.Wait(std::chrono::seconds(120)), std::optional<int>(kExitCompleted)) << ReadText(log);
 
   twin = json::parse(Http(server.port(), "GET", twin_url, viewer).body);
-  ASSERT_EQ(twin["bars"].size(), 30u) << twin.dump();
-  int ties = 0;
-  for (const auto& b : twin["bars"]) {
-    EXPECT_EQ(b["state"], "tied") << b.dump();
-    EXPECT_EQ(b["ties_done"], b["ties_total"]) << b.dump();
-    ties += b["ties_done"].get<int>();
-  }
-  EXPECT_EQ(ties, 139);
+  EXPECT_EQ(ExpectEveryBarTied(twin, 30), 139);
   ASSERT_TRUE(twin["execution"].is_object()) << twin.dump();
-  EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
-  EXPECT_GT(expect_each_event_once(twin), 2);
+  EXPECT_GT(ExpectEachEventOnce(server.port(), viewer, twin), 2);
 }
 
 TEST_F(CellEndToEnd, BuildsEveryBarAndTheServerAppliesEachEventOnce) {
@@ -285,11 +253,7 @@ TEST_F(CellEndToEnd, ServerKilledDuringTheBuildAndRestartedTheCellResendsAndTheT
 
 TEST_F(CellEndToEnd, FailedTiePausesAndTheReplannedRestIsBuilt) {
   // The program's last tie fails: the cell reports it and stops, the server pauses the execution.
-  std::optional<model::TieId> last_tie;
-  model::RebarId last_bar;
-  for (const auto& b : program_.bars)
-    for (const auto& st : b.steps)
-      if (st.kind == formats::ProgramStepKind::kTie) last_tie = st.tie, last_bar = b.bar;
+  const auto [last_tie, last_bar] = LastTie(program_);
   ASSERT_TRUE(last_tie);
   {
     Process cell(CellArgs(100.0, {"--fail-tie", std::to_string(last_tie->value())}), dir_.File("cell.log"));
@@ -307,12 +271,7 @@ TEST_F(CellEndToEnd, FailedTiePausesAndTheReplannedRestIsBuilt) {
                   R"({"seed":1,"threads":2})");
   ASSERT_EQ(job.status, 202) << job.body;
   const std::string job_url = "/api/v1/jobs/" + std::to_string(json::parse(job.body)["id"].get<std::int64_t>());
-  json j = json::object();
-  for (int i = 0; i < 2400 && j.value("state", "") != "succeeded" && j.value("state", "") != "failed"; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    j = json::parse(Http(server_->port(), "GET", job_url, engineer_).body, nullptr, false);
-    if (!j.is_object()) j = json::object();
-  }
+  const json j = WaitForJob(server_->port(), engineer_, job_url, std::chrono::seconds(120));
   ASSERT_EQ(j.value("state", ""), "succeeded") << j.dump();
   const std::string plan_url = "/api/v1/plans/" + std::to_string(j["plan_id"].get<std::int64_t>());
   auto plan = Http(server_->port(), "GET", plan_url, engineer_);

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
@@ -18,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -175,6 +177,21 @@ inline std::string CreateToken(const TempDir& dir, const std::string& db, const 
   return out.substr(out.find_last_of('\n') == std::string::npos ? 0 : out.find_last_of('\n') + 1);
 }
 
+// Polls the job at `job_url` until it ends (succeeded, failed, cancelled) or `limit` passes (a
+// hang guard, not a performance check); returns its last JSON (an object, maybe empty).
+inline json WaitForJob(std::uint16_t port, const std::string& token, const std::string& job_url, std::chrono::seconds limit) {
+  json j = json::object();
+  const auto give_up = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < give_up) {
+    j = json::parse(Http(port, "GET", job_url, token).body, nullptr, false);
+    if (!j.is_object()) j = json::object();
+    const std::string state = j.value("state", "");
+    if (state == "succeeded" || state == "failed" || state == "cancelled") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return j;
+}
+
 struct ApprovedPlan {
   std::int64_t cage_id = 0;
   std::int64_t cage_version = 0;
@@ -202,16 +219,8 @@ inline ApprovedPlan PlanAndApprove(std::uint16_t port, const std::string& engine
     return out;
   }
   const std::string job_url = "/api/v1/jobs/" + std::to_string(json::parse(job.body)["id"].get<std::int64_t>());
-  json j;
-  const auto give_up = std::chrono::steady_clock::now() + planning_limit;
-  while (std::chrono::steady_clock::now() < give_up) {
-    auto r = Http(port, "GET", job_url, engineer);
-    j = json::parse(r.body, nullptr, false);
-    const std::string state = j.is_object() ? j.value("state", "") : "";
-    if (state == "succeeded" || state == "failed" || state == "cancelled") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  if (j.value("state", "") != "succeeded" || j["plan_id"].is_null()) {
+  const json j = WaitForJob(port, engineer, job_url, planning_limit);
+  if (j.value("state", "") != "succeeded" || !j.contains("plan_id") || j["plan_id"].is_null()) {
     ADD_FAILURE() << "planning job did not succeed: " << j.dump();
     return out;
   }
@@ -273,6 +282,35 @@ inline std::vector<std::int64_t> StreamCellSeqs(std::uint16_t port, const std::s
   beast::error_code ec;
   beast::get_lowest_layer(ws).close();
   return seqs;
+}
+
+// Expects the server to have applied every cell_seq 1..last of the execution in `twin` (a
+// finished one: its stream ends with a final event) exactly once; returns last.
+inline std::int64_t ExpectEachEventOnce(std::uint16_t port, const std::string& token, const json& twin) {
+  const std::int64_t execution = twin["execution"]["id"].get<std::int64_t>();
+  const std::int64_t last = twin["execution"]["last_cell_seq"].get<std::int64_t>();
+  std::vector<std::int64_t> sorted = StreamCellSeqs(port, token, execution);
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<std::int64_t> expected(static_cast<std::size_t>(last));
+  std::iota(expected.begin(), expected.end(), 1);
+  EXPECT_EQ(sorted, expected) << "the server's events for execution " << execution << " are not cell_seq 1.." << last
+                              << " exactly once each";
+  return last;
+}
+
+// Expects `twin` to show a finished build: `bars` bars, every one tied with all its ties, and
+// the execution succeeded. Returns the ties made.
+inline int ExpectEveryBarTied(const json& twin, std::size_t bars) {
+  EXPECT_EQ(twin["bars"].size(), bars) << twin.dump();
+  int ties = 0;
+  for (const auto& b : twin["bars"]) {
+    EXPECT_EQ(b["state"], "tied") << b.dump();
+    EXPECT_EQ(b["ties_done"], b["ties_total"]) << b.dump();
+    ties += b["ties_done"].get<int>();
+  }
+  EXPECT_TRUE(twin["execution"].is_object()) << twin.dump();
+  EXPECT_EQ(twin["execution"]["state"], "succeeded") << twin.dump();
+  return ties;
 }
 
 }  // namespace rebarcell::cell::testing

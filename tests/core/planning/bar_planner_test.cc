@@ -9,7 +9,6 @@
 #include <gtest/gtest.h>
 
 #include "core/collision/query_context.h"
-#include "core/formats/cell_json.h"
 #include "core/planning/verifier.h"
 #include "tests/core/planning/planning_test_util.h"
 
@@ -61,9 +60,7 @@ TEST(BarPlannerTest, Rc6BarB52PlansAndVerifiesInBuildOrder) {
 // has its four ties at the corner bars, the two bottom ones approached from outside and below,
 // which the beam on the table leaves no room for. It plans and verifies with seed 1.
 TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
-  const auto cell = std::make_shared<const kinematics::CellModel>(
-      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json"));
-  const PlanningScene scene = MakePlanningScene(cell, model::GenerateReferenceCage("rc1", "jig"));
+  const PlanningScene& scene = testing::Rc1JigScene();
   collision::QueryContext ctx(*scene.world);
   const BarPlan plan = Plan(scene, BarLabelled(scene, "D-4").id, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
@@ -88,9 +85,7 @@ TEST(BarPlannerTest, Rc1OnItsJigTiesTheBottomCornersFromBelow) {
 // that bar's end at the first lift step for every gantry candidate (budget exhausted past
 // rebar waypoint 22, "lift"). Slid on by the grippers' reach it plans and verifies with seed 1.
 TEST(BarPlannerTest, Rc1JigStirrupD20SlidesOffFarEnoughForItsGrippersBeforeTheLift) {
-  const auto cell = std::make_shared<const kinematics::CellModel>(
-      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json"));
-  const PlanningScene scene = MakePlanningScene(cell, model::GenerateReferenceCage("rc1", "jig"));
+  const PlanningScene& scene = testing::Rc1JigScene();
   collision::QueryContext ctx(*scene.world);
   const BarPlan plan = Plan(scene, BarLabelled(scene, "D-20").id, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;

@@ -34,6 +34,16 @@ inline const PlanningScene& ReferenceScene(const std::string& name) {
   return *s;
 }
 
+// rc1 on its beam jig ("rc1", variant "jig") in cells/beam-jig.json, the cell it is planned in
+// (docs/decisions.md "rc1 on a beam jig"), made once.
+inline const PlanningScene& Rc1JigScene() {
+  static const PlanningScene scene = MakePlanningScene(
+      std::make_shared<const kinematics::CellModel>(
+          formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json")),
+      model::GenerateReferenceCage("rc1", "jig"));
+  return scene;
+}
+
 // The bar of `scene` labelled `label` (its mark, e.g. "B-52"); a test failure and the first
 // bar when there is none.
 inline const model::Rebar& BarLabelled(const PlanningScene& scene, const std::string& label) {
