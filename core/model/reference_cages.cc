@@ -847,7 +847,8 @@ Cage GenerateRc4(const Rc4Params& p) {
   // A web on an x face is gripped from the +y side, along the face (its neighbours on that side
   // come later in the order): from outside the face one of the placing robots would have to
   // reach back past the other. A web on a y face is gripped from outside the face.
-  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& grip_z) {
+  auto add_u = [&](const Vector3d& wb, const Vector3d& wt, const Vector3d& leg, const Vector3d& grip_z,
+                   const Vector3d& grip_z2, bool robot1_upper) {
     BarInfo bi{Role::kUBar, 0, ui++, 0, 4, {}};
     // Both grips on the web, 0.35 of the web from its middle (clear of the bends and of the
     // bars at the web's ends), tool axis `grip_z`: the legs lie a clear gap beside the bars they
@@ -855,8 +856,9 @@ Cage GenerateRc4(const Rc4Params& p) {
     // the upper grip. Both wrists sit over the same point of the web, one above the other:
     // at a quarter of the web (0.2 m apart) the two forearms (0.087 m capsules) touched while
     // the pair carried the bar, at 0.7 of it (0.29 m) they keep clear.
-    bi.grips = {GripSpec{-1, 0.5 * (wb + wt) + 0.35 * (wt - wb), grip_z, false},
-                GripSpec{-1, 0.5 * (wb + wt) - 0.35 * (wt - wb), grip_z, false}};
+    const GripSpec upper{-1, 0.5 * (wb + wt) + 0.35 * (wt - wb), grip_z, false};
+    const GripSpec lower{-1, 0.5 * (wb + wt) - 0.35 * (wt - wb), grip_z2, false};
+    bi.grips = robot1_upper ? std::vector<GripSpec>{upper, lower} : std::vector<GripSpec>{lower, upper};
     B.Add("C", ShapeKind::kU, dU, UBar(wb, wt, leg), rU, bi);
   };
   const double leg_len = p.u_leg_m - dU / 2;
@@ -865,7 +867,13 @@ Cage GenerateRc4(const Rc4Params& p) {
     const double sx = face == 0 ? 1.0 : -1.0;
     for (int i = 0; i < nt; ++i) {
       const double y = y_tx[i] + (y_tx[i] <= W / 2 ? lap : -lap);
-      add_u({xw, y, zx_lo}, {xw, y, z_tx}, {sx * leg_len, 0, 0}, -kY);  // from +y (see below)
+      if (i + 1 == nt) {
+        // The last U of the face (C-11, C-22): its +y side is outside the cage, and gripped
+        // from there, along the face, it plans (C-11; docs/decisions.md, "U-bars").
+        add_u({xw, y, zx_lo}, {xw, y, z_tx}, {sx * leg_len, 0, 0}, -kY, -kY, true);
+      } else {
+        add_u({xw, y, zx_lo}, {xw, y, z_tx}, {sx * leg_len, 0, 0}, {sx, 0, 0}, {sx, 0, 0}, face == 1);
+      }
     }
   }
   for (int face = 0; face < 2; ++face) {  // y = 0, y = W
@@ -873,7 +881,7 @@ Cage GenerateRc4(const Rc4Params& p) {
     const double sy = face == 0 ? 1.0 : -1.0;
     for (int j = 0; j < nt; ++j) {
       const double x = x_ty[j] + (x_ty[j] <= L / 2 ? lap : -lap);
-      add_u({x, yw, zy_lo}, {x, yw, z_ty}, {0, sy * leg_len, 0}, {0, sy, 0});
+      add_u({x, yw, zy_lo}, {x, yw, z_ty}, {0, sy * leg_len, 0}, {0, sy, 0}, {0, sy, 0}, true);
     }
   }
   // Chairs between the mats, under top-mat y-bars, clear of the U legs.

@@ -167,6 +167,10 @@ class Planner {
   // Both grippers back from the bar in the fixture along -tool z, from `at`; the dense path in
   // let_go_ (true) or why not.
   bool LetGo(const Waypoint& at, std::string* why);
+  // The grip points of the placing robots in the bar's frame.
+  std::vector<Eigen::Vector3d> GripPoints_Bar() const {
+    return {X_BarGrip_[0].translation(), X_BarGrip_[2].translation()};
+  }
 
   const CellModel& cell_;
   const col::CollisionWorld& world_;
@@ -190,6 +194,10 @@ class Planner {
   double lever_ = 0.0;
   RebarPath rebar_path_;
   CellQ q_place_ = CellQ::Zero();
+  // The valid place pairs found, by decreasing spread (q_place_ is the first): U-bars try the
+  // next when the tie phase fails with the first.
+  std::vector<CellQ> place_pairs_;
+  bool avoid_ties_ = false;  // place samples keep the gantries away from the ties (U-bars)
   std::vector<DeconstructionSegment> decon_;
   Waypoint cur_;
   std::vector<int> gripping_now_;
@@ -466,6 +474,15 @@ bool Planner::PlanPlaceConfiguration() {
       tally[r].Count("gantry samples leaving no room for the other placing robot");
       return;
     }
+    if (avoid_ties_) {
+      for (const model::TiePoint& t : ties_) {
+        const Eigen::Vector3d p = world_.X_CellCage() * t.X_CageTie.translation();
+        if ((p.head<2>() - g.head<2>()).norm() < p_.place.u_bar_tie_clearance_m) {
+          tally[r].Count("gantry samples over a tie");
+          return;
+        }
+      }
+    }
     ++stats_.ik_calls;
     const std::vector<ArmQ> sols = SolveArmIkAll(cell_, r, g, X_grip, arm_home);
     if (sols.empty()) tally[r].Count("gantry samples without an arm IK solution");
@@ -637,6 +654,7 @@ bool Planner::PlanPlaceConfiguration() {
         best_spread = pr.spread;
         q_place_ = q;
       }
+      place_pairs_.push_back(q);
       if (++valid >= p_.place.valid_wanted) break;
     }
     return true;
@@ -1084,10 +1102,25 @@ bool Planner::DeriveTieInstructions() {
     return stage(final_set[a]) < stage(final_set[b]);
   });
   // The bar stays in place on two ties before a placing robot lets go (fewer only when the
-  // instructions themselves release earlier).
+  // instructions themselves release earlier); a short U-bar on one, and on two before both
+  // have let go (TiesBeforeFirstRelease, the rule the verifier checks).
   const auto before_given = std::count(given.begin(), given.end(), 0);
   const auto before_now = std::count(final_set.begin(), final_set.end(), 0);
-  const auto needed = std::min<std::ptrdiff_t>(2, before_given);
+  const int rule = TiesBeforeFirstRelease(*rebar_, GripPoints_Bar());
+  const auto needed = std::min<std::ptrdiff_t>(rule, before_given);
+  if (rule < 2) {
+    const auto both_given = std::count_if(given.begin(), given.end(), [](int g) { return g != 3; });
+    const auto both_now = std::count_if(final_set.begin(), final_set.end(), [](int f) { return f != 3; });
+    const auto needed_both = std::min<std::ptrdiff_t>(2, both_given);
+    if (both_now < needed_both) {
+      const std::size_t first = idx[static_cast<std::size_t>(both_now)];
+      plan_.failed_tie = ties_[first].id;
+      return Fail(PlanStatus::kNoTieConfiguration,
+                  "robot 2 reaches only " + std::to_string(both_now) + " of the ties of the bar while a placing robot holds it, and both may let go only after " +
+                      std::to_string(needed_both) + " ties hold the bar; tie #" + std::to_string(ties_[first].id.value()) +
+                      " needs both released");
+    }
+  }
   if (before_now < needed) {
     const std::size_t first = idx[static_cast<std::size_t>(before_now)];
     plan_.failed_tie = ties_[first].id;
@@ -1498,7 +1531,49 @@ bool Planner::TyingRobotHome() {
 void Planner::Run() {
   if (!Setup()) return;
   if (!PlanPlaceConfiguration()) return;
-  if (!PlanTiePhase()) return;
+  // U-bars (docs/decisions.md, "U-bars (2026-12-14, morning)"): the place pair of the largest
+  // spread can stand a placing robot's base and upper arm over the U's top leg, where the tying
+  // robot must come down to its ties. When the tie phase fails with it, the place configuration
+  // is sampled again with every placing robot's gantry at least
+  // PlaceParams::u_bar_tie_clearance_m (horizontally) from each tie, and its valid pairs are
+  // tried in turn. The first try is the same as for every other bar, so a bar that planned with
+  // it plans the same.
+  if (!PlanTiePhase()) {
+    if (plan_.status == PlanStatus::kCancelled || rebar_->shape != model::ShapeKind::kU ||
+        p_.place.u_bar_tie_clearance_m <= 0.0 || ties_.empty()) {
+      return;
+    }
+    const std::string first = plan_.message;
+    avoid_ties_ = true;
+    place_pairs_.clear();
+    plan_.status = PlanStatus::kInvalidTask;
+    plan_.message.clear();
+    if (!PlanPlaceConfiguration()) {
+      if (plan_.status != PlanStatus::kCancelled) {
+        plan_.message = first + "; with the placing robots away from the ties: " + plan_.message;
+      }
+      return;
+    }
+    for (std::size_t k = 0;; ++k) {
+      q_place_ = place_pairs_[k];
+      decon_.clear();
+      gripping_now_.clear();
+      let_go_.clear();
+      found_ties_.clear();
+      ties_ = task_.ties;
+      releases_ = task_.releases;
+      plan_.status = PlanStatus::kInvalidTask;
+      plan_.message.clear();
+      plan_.failed_tie.reset();
+      if (PlanTiePhase()) break;
+      if (plan_.status == PlanStatus::kCancelled) return;
+      if (k + 1 >= place_pairs_.size()) {
+        plan_.message = first + "; with the placing robots away from the ties (" +
+                        std::to_string(k + 1) + " place pairs): " + plan_.message;
+        return;
+      }
+    }
+  }
   if (!PlanTransport()) return;
   if (!PlanFixtureAndHome()) return;
   plan_.segments = ReverseIntoBuildOrder(std::move(decon_));

@@ -129,4 +129,14 @@ BarTaskResult MakeBarTask(const model::Cage& cage, model::RebarId bar) {
   return out;
 }
 
+int TiesBeforeFirstRelease(const model::Rebar& bar, const std::vector<Eigen::Vector3d>& grips_Rebar) {
+  if (bar.shape != model::ShapeKind::kU || grips_Rebar.empty()) return 2;
+  for (const Eigen::Vector3d& p : bar.SampledCenterline_Rebar().points) {
+    for (const Eigen::Vector3d& g : grips_Rebar) {
+      if ((p - g).norm() > kShortUBarReachM) return 2;
+    }
+  }
+  return 1;
+}
+
 }  // namespace rebarcell::planning

@@ -35,6 +35,18 @@ std::vector<int> SupportEntryPositions(const model::Cage& cage);
 // installed: entry <= position. Pure function.
 std::vector<bool> SupportsStanding(const model::Cage& cage, int position);
 
+// How many ties must hold a bar before the first placing robot lets go of it, the rule the
+// planner (DeriveTieInstructions) and the verifier share (docs/decisions.md, "U-bars
+// (2026-12-14, morning)"): two, except for a short U-bar, every point of whose centreline lies
+// within kShortUBarReachM of each of its grips (`grips_Rebar`, in the bar's frame): one. Held
+// rigidly by the other gripper and tied once, such a U cannot swing about the remaining grip,
+// and its own weight bends its longest overhang (at most 0.6 m) by about a millimetre; a
+// long straight bar let go at one end after one tie would hang from one grip and one crossing.
+// Both placing robots may have let go only after two ties (fewer only when the bar has fewer).
+// Pure function.
+inline constexpr double kShortUBarReachM = 0.6;
+int TiesBeforeFirstRelease(const model::Rebar& bar, const std::vector<Eigen::Vector3d>& grips_Rebar);
+
 // Every problem with making the task of `bar` from `cage`, each a sentence; empty when fine.
 struct BarTaskResult {
   BarTask task;

@@ -49,6 +49,10 @@ struct PlaceParams {
   int max_samples = 400;           // gantry samples per placing robot, in all
   int ik_per_sample = 8;           // IK solutions tried per gantry sample
   double retreat_m = 0.06;         // gripper linear retreat along -tool z after release
+  // U-bars whose tie phase fails with the first place pair sample it again with each placing
+  // robot's gantry (x, y) at least this far from every tie (docs/decisions.md, "U-bars
+  // (2026-12-14, morning)"); 0 turns the second try off.
+  double u_bar_tie_clearance_m = 0.35;
 };
 
 // Tie configurations (seed §5.3).

@@ -346,15 +346,18 @@ void Checker::Run() {
   // may let a placing robot go earlier than instructed, never later, and make the ties that
   // need it after that release; the ties made in each release stage keep their instructed
   // order; releases are for good; a robot lets go only after as many ties as the instructions
-  // make before their first release hold the bar, at most two.
+  // make before their first release hold the bar, at most two (at most one for a short U-bar,
+  // TiesBeforeFirstRelease; then both let go only after two, fewer only when the instructions
+  // make fewer before releasing both).
   struct Made {
     int counter, released, index;
   };
   std::vector<Made> made;
-  int instructed_before_release = 0;
+  int instructed_before_release = 0, instructed_before_both = 0;
   for (std::size_t i = 0; i < ties_.size(); ++i) {
     const model::TiePoint& t = ties_[i];
     if (instructed_released_[i] == 0) ++instructed_before_release;
+    if (instructed_released_[i] != 3) ++instructed_before_both;
     const auto it = tie_first_made_.find(t.id.value());
     if (it == tie_first_made_.end()) {
       const auto b = tie_best_m_.find(t.id.value());
@@ -371,16 +374,26 @@ void Checker::Run() {
     made.push_back({it->second, released, static_cast<int>(i)});
   }
   std::sort(made.begin(), made.end(), [](const Made& a, const Made& b) { return a.counter < b.counter; });
-  const int needed = std::min(2, instructed_before_release);
-  int before_release = 0;
+  std::vector<Eigen::Vector3d> grips_Bar;
+  for (const auto& [robot, X] : X_BarGrip_) grips_Bar.push_back(X.translation());
+  const int rule = TiesBeforeFirstRelease(*cage_.FindBar(plan_.bar), grips_Bar);
+  const int needed = std::min(rule, instructed_before_release);
+  const int needed_both = rule < 2 ? std::min(2, instructed_before_both) : 0;
+  int before_release = 0, before_both = 0;
   for (std::size_t k = 0; k < made.size(); ++k) {
     const Made& m = made[k];
     const std::string id = std::to_string(ties_[static_cast<std::size_t>(m.index)].id.value());
     if (m.released == 0) ++before_release;
+    if (m.released != 3) ++before_both;
     if (m.released != 0 && before_release < needed) {
       Add(ViolationKind::kTieMissed, -1, -1,
           "tie #" + id + " is made after a placing robot let go of the bar held by only " +
               std::to_string(before_release) + " ties (" + std::to_string(needed) + " needed)");
+    }
+    if (m.released == 3 && before_both < needed_both) {
+      Add(ViolationKind::kTieMissed, -1, -1,
+          "tie #" + id + " is made after both placing robots let go of the bar held by only " +
+              std::to_string(before_both) + " ties (" + std::to_string(needed_both) + " needed)");
     }
     if (k == 0) continue;
     const Made& p = made[k - 1];
