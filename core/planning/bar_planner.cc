@@ -669,7 +669,11 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     return std::move(direct.waypoints);
   }
   if (!StateValid(q_goal, scene, from.X_CellBar)) {
-    *why = "the goal configuration is not valid";
+    // Say why, for a person: a cell limit (gantry order, travel, joint) or the colliding pair.
+    const std::optional<std::string> pair =
+        cell_.IsValidState(q_goal) ? CollidingPair(q_goal, scene, from.X_CellBar) : std::nullopt;
+    *why = "the goal configuration is not valid (" +
+           (pair ? "in collision: " + *pair : std::string("it breaks a cell limit")) + ")";
     return std::nullopt;
   }
   // Gantry moves first (ours, before the RRT): through one or two via states built from the
@@ -1182,29 +1186,74 @@ bool Planner::PlanTiePhase() {
       }
     }
     if (!found && !SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
-    const BarScene scene{gripping_now_, false, nullptr};
-    MotionKind motion = MotionKind::kJoint;
-    std::string why;
-    CellQ goal = cur_.q;
-    goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) =
-        q_app.segment<kRobotDof>(RobotOffset(kTyingRobot));
-    auto path = TyingMove(cur_, goal, scene, &motion, &why);
-    if (!path) {
-      plan_.failed_tie = tie.id;
-      return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
-                  "robot 2 cannot reach the approach of tie #" + std::to_string(tie.id.value()) +
-                      ": " + why,
-                  &goal);
-    }
-    if (k + 1 == static_cast<int>(ties.size())) {
-      Add(DeconstructionKind::kLeaveHome, motion, std::move(*path), scene, kTyingRobot,
-          std::nullopt, false, true);
-    } else {
-      Add(DeconstructionKind::kUntie, motion, std::move(*path), scene, kTyingRobot,
-          ties[static_cast<std::size_t>(k + 1)].id, false, true);
-    }
+    // The tying robot to the approach of this tie (from home, or from the tie after it).
+    const std::optional<model::TieId> from_tie =
+        k + 1 == static_cast<int>(ties.size())
+            ? std::nullopt
+            : std::optional<model::TieId>(ties[static_cast<std::size_t>(k + 1)].id);
+    auto to_approach = [&]() {
+      const BarScene scene{gripping_now_, false, nullptr};
+      MotionKind motion = MotionKind::kJoint;
+      std::string why;
+      CellQ goal = cur_.q;
+      goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) =
+          q_app.segment<kRobotDof>(RobotOffset(kTyingRobot));
+      auto path = TyingMove(cur_, goal, scene, &motion, &why);
+      if (!path) {
+        plan_.failed_tie = tie.id;
+        return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
+                    "robot 2 cannot reach the approach of tie #" + std::to_string(tie.id.value()) +
+                        ": " + why,
+                    &goal);
+      }
+      Add(from_tie ? DeconstructionKind::kUntie : DeconstructionKind::kLeaveHome, motion,
+          std::move(*path), scene, kTyingRobot, from_tie, false, true);
+      return true;
+    };
+    const Waypoint at_start = cur_;
+    const std::vector<int> gripping_at_start = gripping_now_;
+    const std::size_t decon_at_start = decon_.size();
+    if (!to_approach()) return false;
+    bool returned = true;
     for (int r : pending) {
-      if (!ReturnAndRegrasp(r, false)) return false;
+      if (!ReturnAndRegrasp(r, false)) {
+        returned = false;
+        break;
+      }
+    }
+    if (!returned) {
+      // The released robots could not come back past the tying robot at this tie's approach
+      // (rc6 A-23: robot 1's forearm above its grip hits the tying tool). Build order: after
+      // this tie the tying robot steps aside to its waiting place, the robot lets go and leaves,
+      // and only then the tying robot goes on to the next tie. De-construction: from the next
+      // tie to the waiting place, the robots return (the waiting robot keeping between the
+      // outer two), then to this tie's approach.
+      if (plan_.status == PlanStatus::kCancelled || !p_.tie.wait_aside_for_returns) return false;
+      const std::string direct = plan_.message;
+      decon_.resize(decon_at_start);
+      cur_ = at_start;
+      gripping_now_ = gripping_at_start;
+      const BarScene scene{gripping_now_, false, nullptr};
+      MotionKind motion = MotionKind::kJoint;
+      std::string why;
+      auto aside = TyingMove(cur_, Idle(cur_.q), scene, &motion, &why);
+      if (!aside) {
+        if (why == "cancelled") return Fail(PlanStatus::kCancelled, why);
+        plan_.message = direct + "; nor with robot 2 waiting aside: it cannot get there from tie #" +
+                        std::to_string(from_tie ? from_tie->value() : 0) + ": " + why;
+        return false;
+      }
+      Add(DeconstructionKind::kUntie, motion, std::move(*aside), scene, kTyingRobot, from_tie,
+          false, true);
+      for (int r : pending) {
+        if (!ReturnAndRegrasp(r, /*middle_follows=*/true)) {
+          if (plan_.status != PlanStatus::kCancelled) {
+            plan_.message = direct + "; nor with robot 2 waiting aside: " + plan_.message;
+          }
+          return false;
+        }
+      }
+      if (!to_approach()) return false;
     }
     pending.clear();
     // The linear path in was checked in the tie's scene; take the other robots' joints exactly

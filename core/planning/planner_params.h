@@ -66,6 +66,12 @@ struct TieParams {
   // other, past the arm that holds the stirrup; two legs with one narrow end each solve where
   // one RRT with two narrow ends did not (docs/decisions.md, "Tie paths (2026-12-14)").
   bool via_folded = true;
+  // When a placing robot released before the next tie (build order) cannot let go and leave
+  // past the tying robot standing at the approach of the tie made just before, the tying robot
+  // first steps aside to its waiting place (PlannerParams::idle_tying_*), the robot leaves,
+  // and then the tying robot goes to the next tie. Tried only after the direct order failed
+  // (docs/decisions.md, "rc6 bars (2026-12-14, morning)").
+  bool wait_aside_for_returns = true;
 };
 
 // Pick-and-place search (seed §5.4).
