@@ -2,8 +2,9 @@
 // approval and the live build view. State flows one way: API/stream -> state -> render.
 import * as api from './api.js';
 import { EventStream } from './stream.js';
-import { CellView, STATUS_COLORS } from './scene.js';
+import { CellView, STATUS_COLORS, GHOST_COLOR } from './scene.js';
 import { Playback, buildTimeline } from './playback.js';
+import { LiveFollower, eventFromTwin } from './live.js';
 
 const $ = (id) => document.getElementById(id);
 const el = (tag, props = {}, ...children) => {
@@ -38,7 +39,7 @@ function makeView() {
     const noop = () => {};
     return { bars: new Map(), groupColor: new Map(), setCell: noop, setCage: noop, clearCage: noop, fitToView: noop,
       setBarStatus: noop, setBarVisible: noop, select: noop, setState: noop, setMovingBar: noop, setTieMarkers: noop,
-      showTiesUntil: () => 0, invalidate: noop, movingBar: () => null, pixelOnBar: () => null };
+      showTiesUntil: () => 0, invalidate: noop, movingBar: () => null, pixelOnBar: () => null, setGhosts: noop, ghostsShown: () => false };
   }
 }
 const view = makeView();
@@ -56,7 +57,20 @@ const playback = new Playback(view, {
   },
 });
 view.onBarClick = (id) => selectBar(id, 'view');
-window.rebarcell = { state, view, playback, tracks };  // for the end-to-end tests and for debugging
+
+// The live build: in the Live build tab the robots follow the execution's plan in step with the
+// cell's events (web/js/live.js); the bars stand in the cage as the twin says.
+let liveText = 0;
+const live = new LiveFollower(view, {
+  barState: (id) => (state.twin?.bars || []).find((b) => b.bar === id)?.state ?? null,
+  onFrame: (s) => {
+    const now = performance.now();
+    if (now - liveText < 250 && !s.paused && !s.finished && s.t < s.hold) return;
+    liveText = now;
+    $('live-follow').textContent = liveFollowText(s);
+  },
+});
+window.rebarcell = { state, view, playback, tracks, live };  // for the end-to-end tests and for debugging
 
 // ---------- sign-in and roles ----------
 
@@ -121,6 +135,7 @@ $('login-dialog').addEventListener('close', async () => {
 
 // Drops everything shown for the previous session.
 function clearSession() {
+  live.stop();
   state.stream?.close();
   state.stream = null;
   state.cages = [];
@@ -225,6 +240,7 @@ async function openCage(id) {
   state.plans = null;
   state.job = openTrack();
   renderJob();
+  live.stop();
   playback.unload();
   $('cage-title').textContent = `${cage.name} — ${geometry.bars.length} bars`;
   $('tab-bars').scrollTop = 0;
@@ -403,6 +419,9 @@ function applyTwin() {
   $('fault-banner').textContent = fault ? `⚠ FAULT — ${fault}` : '';
   $('replan').hidden = !(ex && ['paused', 'failed'].includes(ex.state) && state.role === 'engineer');
   if (state.geometry) renderBars();
+  // A cage being built opens in the Live build tab, unless the user picked a tab.
+  if (!tabPicked && state.tab === 'bars' && ex && ['running', 'paused'].includes(ex.state)) showTab('live');
+  else syncLive();
 }
 
 // ---------- planning ----------
@@ -553,15 +572,93 @@ function paintCage() {
   if (!state.geometry) return;
   if (state.tab === 'plan' && state.timeline && playback.timeline === state.timeline) return;
   const t = state.job;
+  if (state.tab === 'live' && !(isActive(t) && t.reportsBars)) { paintLive(); return; }
+  view.setGhosts(false);
   if (isActive(t) && t.reportsBars) {
     for (const b of state.geometry.bars) {
+      view.setBarVisible(b.id, true);
       const f = t.bars.get(b.id);
       view.setBarStatus(b.id, !f ? 'pending' : f.status === 'success' ? null : 'failed');
     }
     return;
   }
   const twin = new Map((state.twin?.bars || []).map((b) => [b.bar, b.state]));
-  for (const b of state.geometry.bars) view.setBarStatus(b.id, twin.get(b.id) ?? null);
+  for (const b of state.geometry.bars) {
+    view.setBarVisible(b.id, true);
+    view.setBarStatus(b.id, twin.get(b.id) ?? null);
+  }
+}
+
+// The twin's states a bar stands in the cage in (placed, being tied, tied; a failed bar where it
+// failed); before that it is a ghost, or, while requested or picked, the bar the robots handle.
+const IN_CAGE = ['placed', 'tying', 'tied', 'failed'];
+
+// The Live build tab: the bars built so far solid, in the colour of their build state; the bars
+// not built yet as ghosts (where they go); the bar in the fixture or carried is drawn by the
+// live follower, where the robots hold it.
+function paintLive() {
+  view.setGhosts(true);
+  const twin = new Map((state.twin?.bars || []).map((b) => [b.bar, b.state]));
+  for (const b of state.geometry.bars) {
+    const st = twin.get(b.id);
+    const inCage = IN_CAGE.includes(st);
+    view.setBarVisible(b.id, inCage);
+    view.setBarStatus(b.id, inCage ? st : null);
+  }
+  live.draw();
+}
+
+// The plans the live build follows, by plan id: their timelines (the plan of the execution;
+// usually the plan the Plan tab shows already).
+const liveTimelines = new Map();
+async function liveTimeline(planId) {
+  if (state.plan && Number(state.plan.id) === Number(planId) && state.timeline) return state.timeline;
+  if (!liveTimelines.has(planId)) {
+    liveTimelines.set(planId, api.get(`/api/v1/plans/${planId}`).then(({ body }) => buildTimeline(body.document)).catch(() => {
+      liveTimelines.delete(planId);
+      return null;
+    }));
+  }
+  return liveTimelines.get(planId);
+}
+
+// Starts, re-starts or stops the live follower for the open cage's execution (after a twin
+// read): a new execution starts at the bar the twin says is in work; the one followed takes its
+// end from the twin too (the stream's events drive it otherwise).
+let liveSync = 0;
+async function syncLive() {
+  const ex = state.twin?.execution;
+  const cage = state.cage;
+  if (state.tab !== 'live' || !ex || !state.geometry) {
+    if (live.active) { live.stop(); view.setMovingBar(null); view.setTieMarkers([]); view.setState(null); }
+    $('live-follow').textContent = state.tab === 'live' && state.geometry && !ex ? 'No execution of this cage yet: the robots are at home.' : '';
+    return;
+  }
+  const call = ++liveSync;
+  const tl = await liveTimeline(ex.plan_id);
+  if (call !== liveSync || state.cage !== cage || state.tab !== 'live' || !tl) return;
+  const twin = state.twin;
+  if (live.executionId !== ex.id || live.timeline !== tl) {
+    live.begin(tl, ex.id, eventFromTwin(tl, twin.bars, ex), { acceptedAt: ex.accepted_at, pause: ex.pause, state: ex.state });
+  } else if (ex.state === 'succeeded' && !live.finished) {
+    live.finish(true);
+  } else if (['failed', 'cancelled'].includes(ex.state) && !live.finished) {
+    live.finish(false);
+  } else if (ex.state === 'paused' && !live.paused) {
+    live.pause(ex.pause?.kind ?? 'paused', ex.pause ?? {});
+  }
+}
+
+// What the live view shows, in words: the bar the robots work on and what the view waits for.
+function liveFollowText(s) {
+  const tl = live.timeline;
+  if (!tl) return '';
+  const b = tl.bars[s.barIndex];
+  const what = s.finished ? (s.t >= tl.duration ? 'the build is finished' : 'the execution ended')
+    : s.paused ? `stopped where the cell stopped (${live.pausedBy?.replace('_', ' ') ?? 'paused'})`
+      : s.t >= s.hold ? 'waiting for the cell\'s next event' : `following the plan at ${s.rate.toFixed(1)}× real time`;
+  return `3D view: execution ${live.executionId}, plan ${state.twin?.execution?.plan_id ?? ''} — ` +
+    `${b ? `bar ${b.mark || b.bar} (${s.barIndex + 1} of ${tl.bars.length}), ` : ''}t = ${s.t.toFixed(1)} of ${tl.duration.toFixed(0)} s of the plan; ${what}.`;
 }
 
 // The plan the open cage shows first: the one its twin's bars belong to (the approved one once a
@@ -582,6 +679,12 @@ function renderLegend() {
   if (state.geometry && state.tab === 'plan' && state.timeline && playback.timeline === state.timeline) {
     items = [chip('#94a3b8', 'next bar in the fixture'), chip(STATUS_COLORS.picked, 'bar carried'), chip('#ff4fd8', 'tie made'),
       ...(state.timeline.bars.some((b) => !b.planned) ? [chip(STATUS_COLORS.failed, 'failed: never installed')] : [])];
+  } else if (state.geometry && state.tab === 'live' && !(isActive(state.job) && state.job.reportsBars)) {
+    const present = new Set((state.twin?.bars || []).map((b) => b.state));
+    items = [chip(GHOST_COLOR, 'faint: not built yet'), chip(STATUS_COLORS.requested, 'in the fixture'),
+      chip(STATUS_COLORS.picked, 'carried'), chip(STATUS_COLORS.placed, 'placed'), chip(STATUS_COLORS.tying, 'being tied'),
+      chip(STATUS_COLORS.tied, 'tied'), chip('#ff4fd8', 'tie made'), ...(present.has('failed') ? [chip(STATUS_COLORS.failed, 'failed')] : [])];
+    items[0].firstChild.style.opacity = '0.5';
   } else if (state.geometry && isActive(state.job) && state.job.reportsBars) {
     items = [chip(STATUS_COLORS.pending, 'not finished yet'), ...groups().map((g) => { g.lastChild.textContent += ': planned'; return g; }),
       chip(STATUS_COLORS.failed, 'failed')];
@@ -859,6 +962,7 @@ $('fit-view').onclick = () => view.fitToView(state.tab === 'plan' && state.timel
 function showLiveColours() {
   playback.pause();
   playback.unload();
+  live.reattach();  // the unload took the live build's tie markers
   paintCage();
 }
 
@@ -870,9 +974,16 @@ function showTab(name) {
   for (const b of document.querySelectorAll('#tabs button')) b.classList.toggle('active', b.dataset.tab === name);
   for (const t of document.querySelectorAll('.tab')) t.hidden = t.id !== `tab-${name}`;
   if (name === before) return;
-  if (name === 'plan') startPlayback(); else if (before === 'plan') showLiveColours();
+  if (before === 'live') { live.stop(); syncLive(); }
+  if (name === 'plan') startPlayback();
+  else {
+    showLiveColours();
+    if (name === 'live') { view.fitToView('work'); syncLive(); }
+  }
 }
-for (const b of document.querySelectorAll('#tabs button')) b.onclick = () => showTab(b.dataset.tab);
+// Whether the user picked a tab (a cage being built opens the Live build tab only until then).
+let tabPicked = false;
+for (const b of document.querySelectorAll('#tabs button')) b.onclick = () => { tabPicked = true; showTab(b.dataset.tab); };
 
 // ---------- event stream ----------
 
@@ -989,6 +1100,16 @@ function onEvent(ev) {
     } else loadTwin();
   }
   if (ev.topic === 'execution' && state.cage) loadTwin();
+  // The live follower moves the robots on each event of the execution it follows.
+  if (live.active && d.execution_id === live.executionId) {
+    const ms = Date.parse(ev.time);
+    if (ev.topic === 'twin' && !d.ignored) live.event({ kind: d.event, bar: d.bar_id, tie: d.tie_id }, ms);
+    else if (d.type === 'execution.accepted') live.event({ kind: 'program_accepted' }, ms);
+    else if (d.type === 'execution.paused') live.pause(d.kind, { bar: d.bar_id, tie: d.tie_id });
+    else if (d.type === 'execution.resumed') live.event({ kind: 'resumed' }, ms);
+    else if (d.type === 'execution.succeeded') live.event({ kind: 'program_complete' }, ms);
+    else if (d.type === 'execution.failed') live.pause('program_failed');
+  }
   if (ev.topic === 'plan' && state.plan && String(d.plan_id) === String(state.plan.id)) loadPlan(state.plan.id);
   if (ev.topic === 'plan' && state.cage && (d.cage_id === state.cage.id ||
       (state.plans?.items || []).some((it) => planItemId(it) === Number(d.plan_id)))) loadPlanList();

@@ -39,7 +39,8 @@ export function segmentWaypoints(segment) {
 
 // Builds the timeline of a plan document. Returns
 //   { bars: [{bar, mark, status, message, planned, start, end, cycle_time_s, X_placed,
-//             ties: [{tie, t, robot, q}]}],
+//             picked, placed (when its first gripper closes / it is in place; null: never),
+//             ties: [{tie, t (when it is made), robot, q}]}],
 //     t: Float64Array (time of each waypoint on the shared axis), q: [27-arrays], pose: [{xyz_m,
 //     quat_wxyz}|null], phase: [string], barIndex: Int32Array, duration }
 // Waypoints of all planned bars are concatenated; a bar's times are shifted by its start.
@@ -53,6 +54,7 @@ export function buildTimeline(doc) {
       bar: b.bar_id, mark: b.mark, status: b.status, message: b.message,
       planned: b.status === 'success' && segments.length > 0,
       start: offset, end: offset, cycle_time_s: b.cycle_time_s ?? 0, X_placed: null, ties: [],
+      picked: null, placed: null,
     };
     const index = bars.length;
     bars.push(entry);
@@ -60,7 +62,8 @@ export function buildTimeline(doc) {
     let last = 0;
     for (const seg of segments) {
       const ph = phaseOf(seg);
-      for (const wp of segmentWaypoints(seg)) {
+      const wps = segmentWaypoints(seg);
+      for (const wp of wps) {
         last = Math.max(last, wp.t_s);
         t.push(offset + wp.t_s);
         q.push(wp.q);
@@ -69,6 +72,13 @@ export function buildTimeline(doc) {
         barIndex.push(index);
         if (ph === 'placed' && !entry.X_placed && wp.bar) entry.X_placed = wp.bar;
       }
+      // When the cell reports the bar picked and placed (docs/formats/program-json.md, "How a
+      // plan becomes a program"): its first gripper closes at the end of the first `grasp`
+      // segment; it is in place at the end of the `place` segment (or of the first segment that
+      // says it is in place).
+      const segEnd = wps.length ? offset + wps[wps.length - 1].t_s : null;
+      if (entry.picked === null && seg.kind === 'grasp') entry.picked = segEnd;
+      if (entry.placed === null && (seg.kind === 'place' || seg.bar_in_place)) entry.placed = segEnd;
     }
     // Where the tying tool is at each tie: the dwell waypoint of the tie's segments (a tie is
     // a move in, the dwell, a move out: three `tie` segments with its id, one with the dwell).

@@ -14,6 +14,7 @@ export const STATUS_COLORS = {
   selected: '#ffffff',
 };
 const BACKGROUND = 0x1b1f27;
+export const GHOST_COLOR = '#cbd5e1';
 
 function matrixFromRowMajor(X) {
   const m = new THREE.Matrix4();
@@ -181,6 +182,7 @@ export class CellView {
   setCage(geometry) {
     this.invalidate();
     this.cageGroup.clear();
+    this.ghostMesh = null;
     this.heldGroup.clear();
     this.movingMeshes.clear();
     this.setTieMarkers([]);
@@ -233,6 +235,34 @@ export class CellView {
       this.cageGroup.add(m);
     }
   }
+
+  // The live build's ghosts: every bar of the cage drawn faint, colourless and a little thinner
+  // than itself, so that a bar not built yet shows where it will go without looking built (a
+  // built bar, drawn solid, hides its ghost). One merged mesh, made on first use.
+  setGhosts(on) {
+    this.invalidate();
+    if (on && !this.ghostMesh && this.geometry) {
+      const parts = [];
+      for (const bar of this.geometry.bars) {
+        if (bar.centerline_m.length < 2) continue;
+        const curve = new THREE.CatmullRomCurve3(bar.centerline_m.map((p) => new THREE.Vector3(...p)), false, 'centripetal', 0);
+        parts.push(new THREE.TubeGeometry(curve, Math.min(400, Math.max(8, bar.centerline_m.length * 2)),
+          Math.max(bar.diameter_m / 2, 0.002) * 0.8, 6, false));
+      }
+      if (parts.length) {
+        const mesh = new THREE.Mesh(mergeGeometries(parts), new THREE.MeshBasicMaterial({
+          color: GHOST_COLOR, transparent: true, opacity: 0.22, depthWrite: false }));
+        mesh.applyMatrix4(this.X_CellCage);
+        mesh.raycast = () => {};  // picking goes to the bars built
+        this.ghostMesh = mesh;
+        this.cageGroup.add(mesh);
+      }
+    }
+    if (this.ghostMesh) this.ghostMesh.visible = !!on;
+  }
+
+  // Whether the ghosts are shown (for the tests and for debugging).
+  ghostsShown() { return !!this.ghostMesh?.visible; }
 
   // Colour of one bar: its status colour, else its group colour; selection brightens it.
   paintBar(id) {
@@ -297,7 +327,8 @@ export class CellView {
   // quat_wxyz}) while it lies in the fixture or is carried. The geometry's centreline is in the
   // cage frame and X_placed is the bar's pose in its place, so the moving bar's points are
   // X_CellBar * X_placed^-1 * X_CellCage * p_Cage. One mesh per bar, built once, moved by matrix.
-  // `phase`: 'fixture' or 'held' (colour). null: no moving bar.
+  // `phase`: 'fixture' or 'held' (colour; the live build says 'requested' for a bar delivered
+  // to the fixture). null: no moving bar.
   setMovingBar(barId, X_CellBar, X_placed, phase) {
     this.invalidate();
     for (const m of this.heldGroup.children) m.visible = false;
@@ -317,7 +348,7 @@ export class CellView {
       this.heldGroup.add(mesh);
     }
     mesh.matrix.copy(matrixFromPose(X_CellBar).multiply(matrixFromPose(X_placed).invert()).multiply(this.X_CellCage));
-    mesh.material.color.set(phase === 'fixture' ? '#94a3b8' : STATUS_COLORS.picked);
+    mesh.material.color.set(phase === 'fixture' ? '#94a3b8' : phase === 'requested' ? STATUS_COLORS.requested : STATUS_COLORS.picked);
     mesh.visible = true;
     mesh.userData.bar = barId;
     mesh.userData.phase = phase;
@@ -369,6 +400,7 @@ export class CellView {
   clearCage() {
     this.invalidate();
     this.cageGroup.clear();
+    this.ghostMesh = null;
     this.selectionGroup.clear();
     this.heldGroup.clear();
     this.movingMeshes.clear();

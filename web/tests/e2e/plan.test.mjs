@@ -223,7 +223,7 @@ const barColour = (page, id) => page.evaluate((bar) => {
   return { status: b.status, rgb: [c.getX(b.start), c.getY(b.start), c.getZ(b.start)].map((v) => Math.round(v * 255)) };
 }, id);
 
-test('live build on mini: a simulated cell posts events, bars change colour as picked/placed/tied, a fault pauses it, the stream catches up, replan the rest', async () => {
+test('live build on mini: a simulated cell posts events, the bar is carried, then placed/tied in the cage (not built: ghosts), a fault pauses it, the stream catches up, replan the rest', async () => {
   // mini: the generated 7-bar mat that plans and verifies completely (helpers' STATUS.md).
   const text = cli('cage', 'generate', 'mini');
   const mini = JSON.parse(text);
@@ -254,22 +254,26 @@ test('live build on mini: a simulated cell posts events, bars change colour as p
   await openCage(page, 'mini');
   await page.click('#tabs button[data-tab="live"]');
   await page.waitForFunction(() => document.getElementById('stream-status').textContent === 'live');
-  const approvedColour = await barColour(page, first.id);
+  // Nothing built yet: every bar is a ghost, none stands in the cage.
+  await page.waitForFunction(() => window.rebarcell.view.ghostsShown());
+  assert.equal(await page.evaluate(() => [...window.rebarcell.view.bars.values()].filter((b) => !b.hidden).length), 0);
   let seq = 0;
   const ev = (kind, extra = {}) => ({ cell_seq: ++seq, kind, ...extra });
   const statusOf = (id, st) => page.waitForFunction(([i, s]) => window.rebarcell.view.bars.get(i).status === s, [id, st], { timeout: 15000 });
   await postEvents(execution, [ev('program_accepted'), ev('bar_requested', { bar: first.id }), ev('bar_picked', { bar: first.id })]);
-  await statusOf(first.id, 'picked');
+  // Picked: carried by the robots (where the plan has it when its first gripper closes), not in the cage yet.
+  await page.waitForFunction((id) => window.rebarcell.view.movingBar()?.bar === id, first.id, { timeout: 15000 });
+  assert.deepEqual(await page.evaluate(() => window.rebarcell.view.movingBar()), { bar: first.id, phase: 'held' });
+  assert.equal(await page.evaluate((id) => window.rebarcell.view.bars.get(id).hidden, first.id), true);
   await page.waitForFunction(() => [...document.querySelectorAll('#cage-list tbody tr')].some((tr) => tr.cells[0].textContent === 'mini' && tr.cells[2].textContent === 'building'));
-  const picked = await barColour(page, first.id);
-  assert.notDeepEqual(picked.rgb, approvedColour.rgb, 'a picked bar looks as before');
   assert.match(await page.locator(`#bar-table tbody tr[data-bar="${first.id}"]`).textContent(), /picked/);
   assert.match(await page.locator('#build-text').textContent(), new RegExp(`now: ${first.mark} picked`));
   await screenshotAndCheckCanvas(page, 'e2e-live-picked');
   await postEvents(execution, [ev('bar_placed', { bar: first.id })]);
   await statusOf(first.id, 'placed');
   const placed = await barColour(page, first.id);
-  assert.notDeepEqual(placed.rgb, picked.rgb, 'a placed bar looks like a picked one');
+  assert.equal(await page.evaluate((id) => window.rebarcell.view.bars.get(id).hidden, first.id), false, 'a placed bar is not in the cage');
+  await page.waitForFunction(() => window.rebarcell.view.movingBar() === null);
   await postEvents(execution, [ev('bar_done', { bar: first.id })]);
   await statusOf(first.id, 'tied');
   assert.notDeepEqual((await barColour(page, first.id)).rgb, placed.rgb, 'a tied bar looks like a placed one');
