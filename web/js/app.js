@@ -39,7 +39,8 @@ function makeView() {
     const noop = () => {};
     return { bars: new Map(), groupColor: new Map(), setCell: noop, setCage: noop, clearCage: noop, fitToView: noop,
       setBarStatus: noop, setBarVisible: noop, select: noop, setState: noop, setMovingBar: noop, setTieMarkers: noop,
-      showTiesUntil: () => 0, invalidate: noop, movingBar: () => null, pixelOnBar: () => null, setGhosts: noop, ghostsShown: () => false };
+      showTiesUntil: () => 0, invalidate: noop, movingBar: () => null, pixelOnBar: () => null, setGhosts: noop, ghostsShown: () => false,
+      setWorkBar: noop };
   }
 }
 const view = makeView();
@@ -574,6 +575,7 @@ function paintCage() {
   const t = state.job;
   if (state.tab === 'live' && !(isActive(t) && t.reportsBars)) { paintLive(); return; }
   view.setGhosts(false);
+  view.setWorkBar(null);
   if (isActive(t) && t.reportsBars) {
     for (const b of state.geometry.bars) {
       view.setBarVisible(b.id, true);
@@ -599,27 +601,27 @@ const IN_CAGE = ['placed', 'tying', 'tied', 'failed'];
 function paintLive() {
   view.setGhosts(true);
   const twin = new Map((state.twin?.bars || []).map((b) => [b.bar, b.state]));
+  let work = null;
   for (const b of state.geometry.bars) {
     const st = twin.get(b.id);
     const inCage = IN_CAGE.includes(st);
     view.setBarVisible(b.id, inCage);
     view.setBarStatus(b.id, inCage ? st : null);
+    if (work === null && (st === 'placed' || st === 'tying')) work = { id: b.id, st };
   }
+  view.setWorkBar(work?.id ?? null, work ? STATUS_COLORS[work.st] : null);
   live.draw();
 }
 
-// The plans the live build follows, by plan id: their timelines (the plan of the execution;
-// usually the plan the Plan tab shows already).
-const liveTimelines = new Map();
+// The timeline of the plan the live build follows (the execution's plan; usually the one the Plan
+// tab shows already).
 async function liveTimeline(planId) {
   if (state.plan && Number(state.plan.id) === Number(planId) && state.timeline) return state.timeline;
-  if (!liveTimelines.has(planId)) {
-    liveTimelines.set(planId, api.get(`/api/v1/plans/${planId}`).then(({ body }) => buildTimeline(body.document)).catch(() => {
-      liveTimelines.delete(planId);
-      return null;
-    }));
-  }
-  return liveTimelines.get(planId);
+  if (timelines.has(String(planId))) return timelines.get(String(planId));
+  try {
+    const { body } = await getPlan(planId);
+    return timelineOf(planId, body.document);
+  } catch { return null; }
 }
 
 // Starts, re-starts or stops the live follower for the open cage's execution (after a twin
@@ -761,8 +763,30 @@ function renderPlanList() {
   renderPlanEmpty();
 }
 
+// GET /plans/{id}, shared by the calls made while one is in flight (rc1-jig's plan is 39 MB:
+// the Plan tab and the live build ask for the same plan when a cage opens).
+const planGets = new Map();
+function getPlan(id) {
+  const key = String(id);
+  if (!planGets.has(key)) {
+    planGets.set(key, api.get(`/api/v1/plans/${id}`).finally(() => planGets.delete(key)));
+  }
+  return planGets.get(key);
+}
+
+// The timelines of the last plans shown (a plan's document never changes), by plan id.
+const timelines = new Map();
+function timelineOf(planId, doc) {
+  const key = String(planId);
+  if (!timelines.has(key)) {
+    timelines.set(key, buildTimeline(doc));
+    while (timelines.size > 2) timelines.delete(timelines.keys().next().value);
+  }
+  return timelines.get(key);
+}
+
 async function loadPlan(id) {
-  const res = await api.get(`/api/v1/plans/${id}`);
+  const res = await getPlan(id);
   state.plan = res.body;
   state.planEtag = res.etag;
   $('approval').textContent = '';
@@ -817,7 +841,7 @@ function renderPlan() {
     cell('Planning', fmtTime(r.planning_wall_s), 'wall-clock time of the planning job'));
   // Per bar: status, cycle time, ties, why it failed. Click: jump the playback there.
   const reportBars = new Map((r.bars || []).map((b) => [b.bar, b]));
-  state.timeline = buildTimeline(doc);
+  state.timeline = timelineOf(p.id, doc);
   const rows = state.timeline.bars.map((b, i) => {
     const rb = reportBars.get(b.bar) || {};
     const ok = b.planned;
@@ -974,7 +998,7 @@ function showTab(name) {
   for (const b of document.querySelectorAll('#tabs button')) b.classList.toggle('active', b.dataset.tab === name);
   for (const t of document.querySelectorAll('.tab')) t.hidden = t.id !== `tab-${name}`;
   if (name === before) return;
-  if (before === 'live') { live.stop(); syncLive(); }
+  if (before === 'live') { live.stop(); view.setWorkBar(null); syncLive(); }
   if (name === 'plan') startPlayback();
   else {
     showLiveColours();

@@ -83,7 +83,8 @@ export class CellView {
     this.heldGroup = new THREE.Group();
     this.movingMeshes = new Map();  // bar id -> mesh of the bar moving during playback
     this.selectionGroup = new THREE.Group();
-    this.scene.add(this.cellGroup, this.cageGroup, this.heldGroup, this.selectionGroup);
+    this.workGroup = new THREE.Group();  // the glow around the live build's bar in work
+    this.scene.add(this.cellGroup, this.cageGroup, this.heldGroup, this.selectionGroup, this.workGroup);
     this.robots = [];
     this.bars = new Map();      // bar id -> {group mesh, vertex range, base colour}
     this.faceToBar = [];        // per group mesh: Int32Array face index -> bar id
@@ -183,6 +184,8 @@ export class CellView {
     this.invalidate();
     this.cageGroup.clear();
     this.ghostMesh = null;
+    this.workGroup.clear();
+    this.workBar = null;
     this.heldGroup.clear();
     this.movingMeshes.clear();
     this.setTieMarkers([]);
@@ -259,6 +262,20 @@ export class CellView {
       }
     }
     if (this.ghostMesh) this.ghostMesh.visible = !!on;
+  }
+
+  // The live build's bar in work in the cage (placed, being tied): a glow around it in `colour`;
+  // null: none.
+  setWorkBar(id, colour) {
+    this.invalidate();
+    if (this.workBar?.id === id && this.workBar?.colour === colour) return;
+    this.workGroup.clear();
+    this.workBar = id === null || id === undefined ? null : { id, colour };
+    const bar = this.workBar && this.geometry?.bars.find((b) => b.id === id);
+    if (!bar || bar.centerline_m.length < 2) return;
+    const halo = haloMesh(bar, colour);
+    halo.applyMatrix4(this.X_CellCage);
+    this.workGroup.add(halo);
   }
 
   // Whether the ghosts are shown (for the tests and for debugging).
@@ -344,11 +361,17 @@ export class CellView {
       mesh = new THREE.Mesh(tube, new THREE.MeshStandardMaterial({ color: STATUS_COLORS.picked, roughness: 0.5 }));
       mesh.matrixAutoUpdate = false;
       mesh.raycast = () => {};
+      // A glow around it: a thin bar in the grippers is easy to miss.
+      const halo = haloMesh(bar, STATUS_COLORS.picked);
+      mesh.add(halo);
+      mesh.userData.halo = halo;
       this.movingMeshes.set(barId, mesh);
       this.heldGroup.add(mesh);
     }
     mesh.matrix.copy(matrixFromPose(X_CellBar).multiply(matrixFromPose(X_placed).invert()).multiply(this.X_CellCage));
-    mesh.material.color.set(phase === 'fixture' ? '#94a3b8' : phase === 'requested' ? STATUS_COLORS.requested : STATUS_COLORS.picked);
+    const colour = phase === 'fixture' ? '#94a3b8' : phase === 'requested' ? STATUS_COLORS.requested : STATUS_COLORS.picked;
+    mesh.material.color.set(colour);
+    mesh.userData.halo.material.color.set(colour);
     mesh.visible = true;
     mesh.userData.bar = barId;
     mesh.userData.phase = phase;
@@ -401,6 +424,8 @@ export class CellView {
     this.invalidate();
     this.cageGroup.clear();
     this.ghostMesh = null;
+    this.workGroup.clear();
+    this.workBar = null;
     this.selectionGroup.clear();
     this.heldGroup.clear();
     this.movingMeshes.clear();
@@ -500,6 +525,16 @@ export class CellView {
     this.select(id);
     this.onBarClick?.(id);
   }
+}
+
+// A translucent tube around a bar (cage frame), thicker than the bar: a glow that picks it out.
+function haloMesh(bar, colour) {
+  const curve = new THREE.CatmullRomCurve3(bar.centerline_m.map((p) => new THREE.Vector3(...p)), false, 'centripetal', 0);
+  const tube = new THREE.TubeGeometry(curve, Math.min(400, Math.max(8, bar.centerline_m.length * 2)),
+    Math.max(bar.diameter_m * 1.6, 0.012), 10, false);
+  const mesh = new THREE.Mesh(tube, new THREE.MeshBasicMaterial({ color: colour, transparent: true, opacity: 0.4, depthWrite: false }));
+  mesh.raycast = () => {};
+  return mesh;
 }
 
 function homeOf(cell) {

@@ -93,7 +93,7 @@ try {
   events.push({ cell_seq: ++seq, kind: 'bar_requested', bar: b3.id }, { cell_seq: ++seq, kind: 'bar_picked', bar: b3.id });
   await page.click('#tabs button[data-tab="live"]');
   await api(server, 'POST', `/api/v1/executions/${ex.json.id}/events`, { token: server.cell, body: { events } });
-  await page.waitForFunction((id) => window.rebarcell.view.bars.get(id).status === 'picked', b3.id);
+  await page.waitForFunction((id) => window.rebarcell.view.movingBar()?.bar === id, b3.id);  // carried
   await shot(page, '4-live-build-mini');
   await api(server, 'POST', `/api/v1/executions/${ex.json.id}/events`, { token: server.cell,
     body: { events: [{ cell_seq: ++seq, kind: 'bar_placed', bar: b3.id }, { cell_seq: ++seq, kind: 'fault', bar: b3.id, message: 'bar displaced by 14 mm' }] } });
