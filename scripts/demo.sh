@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
-# ./run demo [mini|rc1..rc6|rc1-jig]: the whole path on one machine (docs/cell-simulator.md, "The demo").
-#   rebarcell-server on 127.0.0.1:8080 (embedded SQLite under ./var/), demo tokens (printed),
-#   a generated cage (`mini`, the 7-bar mat that plans completely, by default; `./run demo rc1`,
-#   `./run demo rc6` for the reference cages; `rc1-jig`, rc1 raised on its beam jig, is planned in
-#   cells/beam-jig.json, see docs/decisions.md "rc1 on a beam jig") uploaded, planned by the real planner, approved when
-#   the plan verifies, and rebarcell-cell building it; the dashboard shows it bar by bar. Ctrl-C
-#   stops everything.
+# ./run demo [rc1|mini|rc1-table|rc2..rc6]: the whole path on one machine (docs/cell-simulator.md,
+#   "The demo"). rebarcell-server on 127.0.0.1:8080 (embedded SQLite under ./var/), demo tokens
+#   and the dashboard address (printed first, so that the planning can be watched live), a
+#   generated cage uploaded, planned by the real planner, approved when the plan verifies, and
+#   rebarcell-cell building it; the dashboard shows it bar by bar. Ctrl-C stops everything.
+#   The cage: `rc1` (default) is the reference beam on its beam jig, planned in
+#   cells/beam-jig.json (docs/decisions.md "rc1 on a beam jig"; `rc1-jig` says the same);
+#   `rc1-table` is rc1 lying on the table in the default cell (it does not plan completely);
+#   `mini` is a 7-bar mat; rc2..rc6 the other reference cages in the default cell.
 # When the plan does not verify completely, the demo says so (which bars failed and why, from the
 # plan's report), does not approve it and does not start the cell; the cage and the plan are in
 # the dashboard all the same.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${REBARCELL_BUILD_DIR:-build}
-CAGE=${1:-mini}
+CAGE=${1:-rc1}
 PORT=${REBARCELL_DEMO_PORT:-8080}
 SCALE=${REBARCELL_DEMO_TIME_SCALE:-20}
 BIN=$BUILD/bin
@@ -25,13 +27,17 @@ die() { printf 'demo: %s\n' "$*" >&2; exit 1; }
 GENERATE=(cage generate "$CAGE")
 CELL_FILE=cells/default.json
 case $CAGE in
-  mini | rc[1-6]) ;;
-  rc1-jig)
+  mini | rc[2-6]) ;;
+  rc1 | rc1-jig)
+    CAGE=rc1-jig
     GENERATE=(cage generate rc1 --variant jig)
     CELL_FILE=cells/beam-jig.json
     ;;
-  *) die "usage: ./run demo [mini|rc1..rc6|rc1-jig] (got '$CAGE')" ;;
+  rc1-table) GENERATE=(cage generate rc1) ;;
+  *) die "usage: ./run demo [rc1|mini|rc1-table|rc2..rc6] (got '$CAGE')" ;;
 esac
+T0=$SECONDS
+elapsed() { printf '%d s' $((SECONDS - T0)); }
 for b in rebarcell rebarcell-server rebarcell-cell; do [[ -x $BIN/$b ]] || die "$BIN/$b is not built (./run build)"; done
 command -v jq > /dev/null || die "jq is missing (./run setup installs it)"
 command -v curl > /dev/null || die "curl is missing (./run setup installs it)"
@@ -66,6 +72,16 @@ for _ in $(seq 100); do [[ -f $OUT/port ]] && break; sleep 0.1; done
 BASE="http://127.0.0.1:$(cat "$OUT/port")"
 api() { curl -fsS -H "Authorization: Bearer $ENGINEER" "$@"; }
 
+cat << TXT
+
+rebarcell is running: open $BASE/ in a browser and sign in with a token
+(the engineer token, to approve and replan; the planning below shows there live).
+  engineer token: $ENGINEER
+  viewer token:   $VIEWER
+  cell token:     $CELL   (cell-1, used by rebarcell-cell)
+Logs: $OUT/server.log, $OUT/cell.log. Ctrl-C stops everything.
+
+TXT
 CAGE_ID=$(api -X POST -H "Content-Type: application/json" --data-binary "@$OUT/$CAGE.json" \
   "$BASE/api/v1/cages?name=$CAGE" | jq -r .id)
 say "uploaded $CAGE as cage $CAGE_ID"
@@ -76,30 +92,23 @@ while :; do
   J=$(api "$BASE/api/v1/jobs/$JOB")
   state=$(jq -r .state <<< "$J")
   progress=$(jq -r '"\(.progress.done // 0)/\(.progress.total // 0) \(.progress.note // "")"' <<< "$J")
-  if [[ $progress != "$last" ]]; then say "  $state: $progress"; last=$progress; fi
+  if [[ $progress != "$last" ]]; then say "  $(elapsed) $state: $progress"; last=$progress; fi
   case $state in succeeded | failed | cancelled) break ;; esac
   sleep 1
 done
 [[ $state == succeeded ]] || die "the planning job $state: $(jq -r '.error // ""' <<< "$J")"
 PLAN=$(jq -r .plan_id <<< "$J")
-PLANJ=$(api "$BASE/api/v1/plans/$PLAN")
-ETAG=$(api -o /dev/null -D - "$BASE/api/v1/plans/$PLAN" | sed -n 's/^[Ee][Tt][Aa][Gg]: //p' | tr -d '\r')
-verified=$(jq -r '.report.verified // false' <<< "$PLANJ")
-planned=$(jq -r '.report.bars_planned // 0' <<< "$PLANJ")
-failed=$(jq -r '.report.bars_failed // 0' <<< "$PLANJ")
+# The plan's summary from the list of the cage's plans (a plan document is tens of MB: rc1-jig's
+# is 39 MB); its ETag is the document's SHA-256, which the list gives as content_hash.
+ITEM=$(api "$BASE/api/v1/cages/$CAGE_ID/plans?limit=1000" | jq -c --argjson id "$PLAN" '.items[] | select(.id == $id)')
+ETAG="\"$(jq -r .content_hash <<< "$ITEM")\""
+verified=$(jq -r '.verified // false' <<< "$ITEM")
+planned=$(jq -r '.bars_planned // 0' <<< "$ITEM")
+failed=$(jq -r '.bars_failed // 0' <<< "$ITEM")
 
-cat << TXT
-
-rebarcell is running: open $BASE/ in a browser and sign in with a token.
-  engineer token: $ENGINEER
-  viewer token:   $VIEWER
-  cell token:     $CELL   (cell-1, used by rebarcell-cell)
-Logs: $OUT/server.log, $OUT/cell.log. Ctrl-C stops everything.
-
-TXT
 if [[ $verified == true ]]; then
   api -X POST -H "If-Match: $ETAG" "$BASE/api/v1/plans/$PLAN/approve" > /dev/null
-  say "plan $PLAN verified ($planned bars) and approved; rebarcell-cell builds it at ${SCALE}x"
+  say "$(elapsed): plan $PLAN verified ($planned bars) and approved; rebarcell-cell builds it at ${SCALE}x"
   "$BIN/rebarcell-cell" --server "$BASE" --token "$CELL" --cell cell-1 --state-dir var/demo-cell \
     --time-scale "$SCALE" > "$OUT/cell.log" 2>&1 &
   CELLPID=$!
@@ -108,8 +117,9 @@ else
   say "plan $PLAN does NOT verify completely: $planned bars planned and verified, $failed failed."
   say "It is not approved and the cell is not started (only a verified plan may drive the cell)."
   say "Failed bars, from the plan's report:"
-  jq -r '.report.failed[]? | "  bar \(.bar) \(.mark // ""): \(.reason)"' <<< "$PLANJ" | head -n 40
-  n=$(jq -r '.report.failed | length' <<< "$PLANJ")
+  api -o "$OUT/plan.json" "$BASE/api/v1/plans/$PLAN"
+  jq -r '.report.failed[]? | "  bar \(.bar) \(.mark // ""): \(.reason)"' "$OUT/plan.json" | head -n 40
+  n=$(jq -r '.report.failed | length' "$OUT/plan.json")
   ((n > 40)) && say "  ... and $((n - 40)) more (GET $BASE/api/v1/plans/$PLAN)"
   say "The cage and this plan (with every failure) are in the dashboard (cage $CAGE_ID, plan $PLAN)."
 fi

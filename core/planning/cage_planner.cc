@@ -280,7 +280,13 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
       }
     }
     if (wave.empty()) break;
-    std::sort(wave.begin(), wave.end());  // installation order (any order gives the same plan)
+    // Bars planned on their own first, then the reuse tries (a fraction of a bar's planning
+    // time each), each group in installation order: the long tasks start first, so that the
+    // workers finish the wave together. The order only changes which worker takes a task, never
+    // the plan (each bar's result depends on its own seed and on earlier waves only).
+    std::sort(wave.begin(), wave.end(), [](const Task& a, const Task& b) {
+      return a.second.empty() != b.second.empty() ? a.second.empty() : a.first < b.first;
+    });
     run_wave(wave);
     for (const Task& task : wave) {
       if (out.bars[task.first].planned()) classes[class_of[task.first]].sources.push_back(task.first);
