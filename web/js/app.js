@@ -1002,7 +1002,8 @@ function showTab(name) {
   if (name === 'plan') startPlayback();
   else {
     showLiveColours();
-    if (name === 'live') { view.fitToView('work'); syncLive(); }
+    // The live build looks at the cage: the robots come to it when they work on it.
+    if (name === 'live') { view.fitToView('cage'); syncLive(); }
   }
 }
 // Whether the user picked a tab (a cage being built opens the Live build tab only until then).
