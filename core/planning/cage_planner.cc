@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -79,7 +80,7 @@ BarResult PlanOneBar(const PlanningScene& scene, collision::QueryContext& ctx, m
   return r;
 }
 
-// Members of a twin class without a source planned on their own per wave (after the first).
+// Members of a twin class without a source planned on their own per round (after the first).
 constexpr std::size_t kSourceTriesPerWave = 2;
 // Sources a twin tries (the nearest planned members of its class).
 constexpr std::size_t kSourcesPerTwin = 2;
@@ -198,7 +199,7 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
     std::vector<std::size_t> members;
     std::size_t next = 0;               // members before it are done
     std::vector<std::size_t> sources;   // members planned (on their own or by reuse)
-    std::size_t chunk = 1;              // members offset in the next wave (doubles)
+    std::size_t chunk = 1;              // members offset in the next round (doubles)
   };
   std::vector<TwinClass> classes;
   std::vector<std::size_t> class_of(n);
@@ -213,84 +214,119 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
   }
 
   std::vector<char> started(n, 0);  // written by the worker that owns index i only
-  std::mutex progress_mu;
-  std::size_t done = 0;
-  // One wave: every task (bar index, the sources it tries) on the pool; returns when all are done.
-  using Task = std::pair<std::size_t, std::vector<std::size_t>>;
-  auto run_wave = [&](const std::vector<Task>& wave) {
-    std::atomic<std::size_t> next{0};
-    auto work = [&] {
-      collision::QueryContext ctx(*scene.world);
-      for (std::size_t w = next++; w < wave.size(); w = next++) {
-        if (stop.stop_requested()) break;
-        const std::size_t i = wave[w].first;
-        started[i] = 1;
-        if (wave[w].second.empty()) {
-          out.bars[i] = PlanOneBar(scene, ctx, order[i], params, stop);
-        } else {
-          std::vector<const BarResult*> sources;
-          for (std::size_t j : wave[w].second) sources.push_back(&out.bars[j]);
-          out.bars[i] = PlanTwin(scene, ctx, order[i], sources, params, stop);
-        }
-        std::lock_guard<std::mutex> lock(progress_mu);
-        ++done;
-        if (progress) progress(done, n, out.bars[i]);
-      }
-    };
-    const int t = std::clamp(threads, 1, static_cast<int>(std::max<std::size_t>(1, wave.size())));
-    if (t == 1) {
-      work();
-    } else {
-      std::vector<std::jthread> pool;
-      for (int k = 0; k < t; ++k) pool.emplace_back(work);
-    }
-  };
   // The bar-frame distance between bars i and j (to pick the nearest sources).
   auto distance = [&](std::size_t i, std::size_t j) {
     return (scene.cage.FindBar(order[i])->X_CageRebar.translation() -
             scene.cage.FindBar(order[j])->X_CageRebar.translation())
         .norm();
   };
-  // Waves (the same whatever the thread count, each starting when the previous is complete).
-  // A class with sources offsets, for its next `chunk` members (1, 2, 4, ... per wave, so that
-  // sources stay near), the plan of its nearest sources (kSourcesPerTwin); a class without one
-  // plans its next members on their own (the first wave: its representative; later waves: the
-  // next kSourceTriesPerWave). Every member that plans becomes a source of its class.
-  for (int wave_no = 0; !stop.stop_requested(); ++wave_no) {
-    std::vector<Task> wave;
-    for (TwinClass& c : classes) {
-      if (c.next >= c.members.size()) continue;
-      if (!c.sources.empty()) {
-        for (std::size_t k = 0; k < c.chunk && c.next < c.members.size(); ++k, ++c.next) {
-          const std::size_t i = c.members[c.next];
-          std::vector<std::size_t> near = c.sources;
-          std::stable_sort(near.begin(), near.end(), [&](std::size_t a, std::size_t b) {
-            const double da = distance(i, a), db = distance(i, b);
-            return da < db || (da == db && a > b);
-          });
-          if (near.size() > kSourcesPerTwin) near.resize(kSourcesPerTwin);
-          wave.push_back({i, std::move(near)});
-        }
-        c.chunk *= 2;
-      } else {
-        const std::size_t batch = wave_no == 0 ? 1 : kSourceTriesPerWave;
-        for (std::size_t k = 0; k < batch && c.next < c.members.size(); ++k, ++c.next) {
-          wave.push_back({c.members[c.next], {}});
-        }
+  // A task: a bar index and the sources it tries (none: the bar is planned on its own).
+  struct Task {
+    std::size_t bar = 0;
+    std::vector<std::size_t> sources;
+  };
+  // The next round of class c, from what its earlier rounds planned; each class goes through
+  // its rounds on its own, so its rounds are the same whatever the thread count and whenever
+  // the other classes' tasks finish. A class with sources offsets, for its next `chunk`
+  // members (1, 2, 4, ... per round, so that sources stay near), the plan of its nearest
+  // sources (kSourcesPerTwin); a class without one plans its next members on their own (the
+  // first round: its representative; later rounds: the next kSourceTriesPerWave). Every member
+  // that plans becomes a source of its class.
+  std::vector<int> round_of(classes.size(), 0);
+  auto next_round = [&](std::size_t ci) {
+    TwinClass& c = classes[ci];
+    std::vector<Task> round;
+    if (!c.sources.empty()) {
+      for (std::size_t k = 0; k < c.chunk && c.next < c.members.size(); ++k, ++c.next) {
+        const std::size_t i = c.members[c.next];
+        std::vector<std::size_t> near = c.sources;
+        std::stable_sort(near.begin(), near.end(), [&](std::size_t a, std::size_t b) {
+          const double da = distance(i, a), db = distance(i, b);
+          return da < db || (da == db && a > b);
+        });
+        if (near.size() > kSourcesPerTwin) near.resize(kSourcesPerTwin);
+        round.push_back({i, std::move(near)});
+      }
+      c.chunk *= 2;
+    } else {
+      const std::size_t batch = round_of[ci] == 0 ? 1 : kSourceTriesPerWave;
+      for (std::size_t k = 0; k < batch && c.next < c.members.size(); ++k, ++c.next) {
+        round.push_back({c.members[c.next], {}});
       }
     }
-    if (wave.empty()) break;
-    // Bars planned on their own first, then the reuse tries (a fraction of a bar's planning
-    // time each), each group in installation order: the long tasks start first, so that the
-    // workers finish the wave together. The order only changes which worker takes a task, never
-    // the plan (each bar's result depends on its own seed and on earlier waves only).
-    std::sort(wave.begin(), wave.end(), [](const Task& a, const Task& b) {
-      return a.second.empty() != b.second.empty() ? a.second.empty() : a.first < b.first;
-    });
-    run_wave(wave);
-    for (const Task& task : wave) {
-      if (out.bars[task.first].planned()) classes[class_of[task.first]].sources.push_back(task.first);
+    ++round_of[ci];
+    return round;
+  };
+
+  // One pool for every class. Ready tasks wait in `ready`, bars planned on their own first (the
+  // long tasks: started early, the workers finish together), then the reuse tries (a fraction
+  // of a bar's planning time each), each group in installation order. Which worker takes a
+  // task never changes a plan: a bar's result depends on its own seed and its sources only.
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<Task> ready;
+  std::vector<std::size_t> in_flight(classes.size(), 0);  // tasks of the class's current round
+  std::vector<std::vector<std::size_t>> round_done(classes.size());  // its finished bars
+  std::size_t outstanding = 0;                            // tasks queued or running
+  std::size_t done = 0;
+  auto by_priority = [](const Task& a, const Task& b) {
+    return a.sources.empty() != b.sources.empty() ? a.sources.empty() : a.bar < b.bar;
+  };
+  // Queues class ci's next round (mu held); a class with nothing left adds nothing.
+  auto queue_round = [&](std::size_t ci) {
+    std::vector<Task> round = next_round(ci);
+    in_flight[ci] = round.size();
+    outstanding += round.size();
+    for (Task& t : round) ready.push_back(std::move(t));
+    std::sort(ready.begin(), ready.end(), by_priority);
+  };
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    for (std::size_t ci = 0; ci < classes.size(); ++ci) queue_round(ci);
+  }
+  auto work = [&] {
+    collision::QueryContext ctx(*scene.world);
+    std::unique_lock<std::mutex> lock(mu);
+    for (;;) {
+      cv.wait(lock, [&] { return !ready.empty() || outstanding == 0 || stop.stop_requested(); });
+      if (ready.empty() || stop.stop_requested()) break;  // all done, or cancelled
+      Task task = std::move(ready.front());
+      ready.erase(ready.begin());
+      lock.unlock();
+      const std::size_t i = task.bar;
+      started[i] = 1;
+      if (task.sources.empty()) {
+        out.bars[i] = PlanOneBar(scene, ctx, order[i], params, stop);
+      } else {
+        std::vector<const BarResult*> sources;
+        for (std::size_t j : task.sources) sources.push_back(&out.bars[j]);
+        out.bars[i] = PlanTwin(scene, ctx, order[i], sources, params, stop);
+      }
+      lock.lock();
+      ++done;
+      if (progress) progress(done, n, out.bars[i]);
+      const std::size_t ci = class_of[i];
+      round_done[ci].push_back(i);
+      --outstanding;
+      if (--in_flight[ci] == 0) {
+        // The round is complete: its planned bars become sources (in installation order, so
+        // that the class's state does not depend on which task finished first), then the next.
+        std::sort(round_done[ci].begin(), round_done[ci].end());
+        for (std::size_t b : round_done[ci]) {
+          if (out.bars[b].planned()) classes[ci].sources.push_back(b);
+        }
+        round_done[ci].clear();
+        if (!stop.stop_requested()) queue_round(ci);
+      }
+      cv.notify_all();
     }
+    cv.notify_all();
+  };
+  if (threads == 1) {
+    work();
+  } else {
+    std::vector<std::jthread> pool;
+    for (int k = 0; k < threads; ++k) pool.emplace_back(work);
   }
   out.cancelled = stop.stop_requested();
 
