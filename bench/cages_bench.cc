@@ -6,7 +6,8 @@
 // Bounded run time: one attempt per bar, and each cage of more than kMaxBars bars except rc4
 // capped at its first kMaxBars bars of the installation order (the bars before them are in the
 // scenes anyway). REBARCELL_BENCH_WHOLE=1 plans every cage whole (rc6 then takes tens of
-// minutes). Figures go to docs/benchmarks.md via ./run bench cages.
+// minutes); REBARCELL_BENCH_CAGES=rc1-jig,rc4 plans only the cages named (reuse section: those
+// of rc1-jig, rc6 and mini among them). Figures go to docs/benchmarks.md via ./run bench cages.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -112,6 +113,22 @@ int main() {
   std::vector<std::string> names = model::ReferenceCageNames();
   names.insert(names.begin() + 1, "rc1-jig");  // rc1 on its beam jig: the rc1 that plans
   names.push_back("mini");  // the small mat that plans completely (4 twins along y, 3 tied on top)
+  if (const char* only = std::getenv("REBARCELL_BENCH_CAGES"); only != nullptr && *only != '\0') {
+    std::vector<std::string> picked;
+    std::string list = only;
+    for (std::size_t a = 0; a <= list.size();) {
+      const std::size_t b = std::min(list.find(',', a), list.size());
+      const std::string name = list.substr(a, b - a);
+      if (std::find(names.begin(), names.end(), name) == names.end()) {
+        std::fprintf(stderr, "REBARCELL_BENCH_CAGES: unknown cage '%s'\n", name.c_str());
+        return 2;
+      }
+      picked.push_back(name);
+      a = b + 1;
+    }
+    names = picked;
+    std::printf("only the cages in REBARCELL_BENCH_CAGES=%s\n\n", only);
+  }
   for (const std::string& name : names) {
     const planning::PlanningScene scene = BenchScene(name);
     const auto& order = scene.cage.supplementary->installation_order;
@@ -151,6 +168,7 @@ int main() {
   std::printf("%-7s %-9s %9s %8s %8s %12s %14s\n", "cage", "reuse", "planned", "wall", "CPU", "reused/tried",
               "bar time sum");
   for (const std::string name : {"rc1-jig", "rc6", "mini"}) {
+    if (two_thread_runs.count(name) == 0) continue;
     const planning::PlanningScene scene = BenchScene(name);
     planning::CagePlanParams params = with_params[name];
     params.reuse = false;
