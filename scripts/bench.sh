@@ -23,13 +23,16 @@ for n in "${names[@]}"; do
   log="$BUILD/bench-out/$n.txt"
   # Google Benchmark programs accept --benchmark_* flags; custom bench programs ignore them.
   # Colour codes are stripped so that the pasted output reads as plain text.
+  load_before=$(cut -d' ' -f1-3 /proc/loadavg)
   "$bin" 2>&1 | sed -e "s/\x1b\[[0-9;]*m//g" > "$log"
   [[ ${PIPESTATUS[0]} -eq 0 ]] || { echo "bench: $n failed, see $log" >&2; cat "$log" >&2; exit 1; }
   {
     echo "## $n"
     echo
     [[ -f bench/$n.md ]] && { cat "bench/$n.md"; echo; }
-    echo "Measured $(date -u +%Y-%m-%d) on $machine with \`./run bench $n\`:"
+    echo "Measured $(date -u +%Y-%m-%d) on $machine with \`./run bench $n\`"
+    echo "(load average before the run $load_before, after it $(cut -d' ' -f1-3 /proc/loadavg): other work on"
+    echo "the machine inflates wall times, CPU times much less):"
     echo
     echo '```'
     cat "$log"
