@@ -1125,6 +1125,9 @@ function onEvent(ev) {
     } else loadTwin();
   }
   if (ev.topic === 'execution' && state.cage) loadTwin();
+  // The cell starts building the open cage: the Live build tab shows it (unless a plan plays).
+  if (d.type === 'execution.started' && state.cage && d.cage_version_id === state.cage.latest_version?.id &&
+      state.tab !== 'live' && !playback.playing) showTab('live');
   // The live follower moves the robots on each event of the execution it follows.
   if (live.active && d.execution_id === live.executionId) {
     const ms = Date.parse(ev.time);

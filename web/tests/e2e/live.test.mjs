@@ -77,6 +77,8 @@ test('live build of mini with the real cell simulator: ghosts until built, the r
   const legend = await page.locator('#legend').textContent();
   for (const words of ['not built yet', 'in the fixture', 'carried', 'placed', 'being tied', 'tied', 'tie made']) assert.ok(legend.includes(words), `legend: ${legend}`);
 
+  // The user looks at the plan when the cell starts: the page turns to the Live build tab.
+  await page.click('#tabs button[data-tab="plan"]');
   // The cell PC simulator builds the approved program at 10x.
   const stateDir = mkdtempSync(path.join(tmpdir(), 'rebarcell-live-cell-'));
   let cellLog = '';
@@ -90,6 +92,7 @@ test('live build of mini with the real cell simulator: ghosts until built, the r
   const samples = [];
   let page2 = null;
   try {
+    await page.waitForFunction(() => window.rebarcell.state.tab === 'live', null, { timeout: 60000 });
     while (code === null) {
       const s = await sample(page);
       samples.push(s);
