@@ -126,6 +126,16 @@ class Planner {
   std::optional<std::vector<Waypoint>> TyingMove(const Waypoint& from, const CellQ& q_goal,
                                                  const BarScene& scene, MotionKind* motion,
                                                  std::string* why);
+  // The tying robot's free path `dense` (from FreeMove or TyingMove) with its corners cut:
+  // reduced to the states where its direction changes, partially shortcut in the time metric
+  // (ShortcutPathPartial, TieParams::smooth_attempts) and densified again with every step
+  // re-checked at the collision resolution. `dense` itself when nothing shorter passes.
+  std::vector<Waypoint> SmoothTyingPath(std::vector<Waypoint> dense, const BarScene& scene);
+  // Rest-to-rest time of a straight joint move of the tying robot from a to b (its 9 joints, at
+  // TieParams::rank_speed_override): how the tie candidates are ranked.
+  double TyingMoveEstimate(const CellQ& a, const CellQ& b) const;
+  // The generator of the tie phase when it runs (one draw of the bar's), else the bar's.
+  geometry::RandomGenerator& Rng() { return tie_rng_ != nullptr ? *tie_rng_ : rng_; }
   // Robot r from wherever it is back above its grip (free move) and onto it (linear).
   bool ReturnAndRegrasp(model::RobotIndex r, bool middle_follows);
   // One tie configuration: robot 1 at the tie's approach, and the dense linear path in.
@@ -139,6 +149,21 @@ class Planner {
                             const std::vector<int>& gripping, CellQ& q_approach,
                             std::vector<Waypoint>& in_path, std::string* why,
                             std::string* reasons = nullptr);
+  // A tie configuration: robot 2 at the tie's approach and the dense linear path in.
+  struct TieCandidate {
+    CellQ q_approach;
+    std::vector<Waypoint> in_path;
+  };
+  // Up to `want` tie configurations (the search of FindTieConfiguration, which stops at the
+  // first). With `near` (the tying robot's configuration it moves from): the gantry position of
+  // `near` is tried first (no random draw), every candidate keeps near's joint 6 when the tool
+  // is symmetric about it (the tool's roll about the tie axis is free), and after the first
+  // valid configuration at most TieParams::extra_samples more samples are drawn. False, with
+  // `why` / `reasons` as FindTieConfiguration, when none is found.
+  bool FindTieCandidates(const model::TiePoint& tie, const CellQ& q_scene,
+                         const std::vector<int>& gripping, const CellQ* near, int want,
+                         std::vector<TieCandidate>& out, std::string* why,
+                         std::string* reasons = nullptr);
   // Completes the tie instructions (issue 7.4): each tie is tried with the robots the
   // instructions leave holding the bar; one robot 2 cannot reach so waits for one more release
   // (robot 3 first, then robot 1, then both), and the ties are reordered into the chain none ->
@@ -207,6 +232,7 @@ class Planner {
     std::vector<Waypoint> in_path;
   };
   std::map<std::int64_t, std::vector<FoundTie>> found_ties_;
+  geometry::RandomGenerator* tie_rng_ = nullptr;  // see Rng()
 };
 
 bool Planner::Fail(PlanStatus status, const std::string& what, const CellQ* q) {
@@ -770,7 +796,7 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
   // The RRT and its shortcutting draw from a generator of their own, keyed by one draw of the
   // bar's: however many samples a solve takes, the phases after it see the same random stream
   // (tuning the RRT does not reshuffle the transport search's samples).
-  geometry::RandomGenerator rrt_rng = geometry::RandomGenerator::FromKey(rng_.NextU64());
+  geometry::RandomGenerator rrt_rng = geometry::RandomGenerator::FromKey(Rng().NextU64());
   const Uniform01 uniform = [&rrt_rng] { return rrt_rng.Uniform01(); };
   ++stats_.rrt_calls;
   const RrtParams& rrt_params = robot == kTyingRobot ? p_.tying_rrt : p_.rrt;
@@ -804,7 +830,11 @@ std::optional<std::vector<Waypoint>> Planner::TyingMove(const Waypoint& from, co
                                                         const BarScene& scene, MotionKind* motion,
                                                         std::string* why) {
   auto direct = FreeMove(from, q_goal, kTyingRobot, false, scene, motion, why);
-  if (direct || *why == "cancelled" || !p_.tie.via_folded) return direct;
+  if (direct) {
+    if (*motion != MotionKind::kJoint) direct = SmoothTyingPath(std::move(*direct), scene);
+    return direct;
+  }
+  if (*why == "cancelled" || !p_.tie.via_folded) return direct;
   const std::string why_direct = *why;
   const int o = RobotOffset(kTyingRobot);
   const double z_top = cell_.joint_limits()[static_cast<std::size_t>(o + 2)].upper;
@@ -832,10 +862,76 @@ std::optional<std::vector<Waypoint>> Planner::TyingMove(const Waypoint& from, co
     }
     leg1->insert(leg1->end(), leg2->begin() + 1, leg2->end());
     *motion = MotionKind::kFreeSpace;
-    return leg1;
+    return SmoothTyingPath(std::move(*leg1), scene);
   }
   *why = why_direct + ", nor through its arm folded at the top of the gantry travel above the start or the goal";
   return std::nullopt;
+}
+
+std::vector<Waypoint> Planner::SmoothTyingPath(std::vector<Waypoint> dense, const BarScene& scene) {
+  if (p_.tie.smooth_attempts <= 0 || dense.size() < 3) return dense;
+  const int o = RobotOffset(kTyingRobot);
+  // The states where the path turns (the dense steps of one joint interpolation are collinear).
+  std::vector<Eigen::VectorXd> sparse;
+  sparse.push_back(dense.front().q.segment<kRobotDof>(o));
+  Eigen::VectorXd dir_in = Eigen::VectorXd::Zero(kRobotDof);
+  for (std::size_t i = 1; i < dense.size(); ++i) {
+    const Eigen::VectorXd d = dense[i].q.segment<kRobotDof>(o) - dense[i - 1].q.segment<kRobotDof>(o);
+    const double n = d.norm();
+    if (n == 0.0) continue;
+    const Eigen::VectorXd dir = d / n;
+    if (sparse.size() > 1 && (dir - dir_in).norm() < 1e-9) {
+      sparse.back() = dense[i].q.segment<kRobotDof>(o);  // the same straight edge goes on
+    } else {
+      sparse.push_back(dense[i].q.segment<kRobotDof>(o));
+    }
+    dir_in = dir;
+  }
+  if (sparse.size() < 3) return dense;
+  const CellQ base = dense.front().q;
+  auto lift = [&](const Eigen::VectorXd& x) {
+    CellQ q = base;
+    q.segment<kRobotDof>(o) = x;
+    return q;
+  };
+  const col::StateQuery query = Query(scene, dense.front().X_CellBar);
+  const MotionValidFn motion_valid = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const CellQ qb = lift(b);
+    if (!cell_.IsValidState(qb)) return false;
+    const col::MotionCheck mc =
+        col::CheckMotion(world_, ctx_, Eigen::VectorXd(lift(a)), Eigen::VectorXd(qb), query);
+    stats_.collision_checks += mc.num_steps + 1;
+    return mc.valid;
+  };
+  Eigen::VectorXd inv_speed(kRobotDof);
+  for (int j = 0; j < kRobotDof; ++j) inv_speed[j] = 1.0 / cell_.joint_limits()[static_cast<std::size_t>(o + j)].max_speed;
+  geometry::RandomGenerator srng = geometry::RandomGenerator::FromKey(Rng().NextU64());
+  const Uniform01 uniform = [&srng] { return srng.Uniform01(); };
+  const std::vector<Eigen::VectorXd> cut =
+      ShortcutPathPartial(sparse, motion_valid, uniform, p_.tie.smooth_attempts, inv_speed);
+  // Densified again, every step checked at the collision resolution.
+  const EdgeCheck check = MakeCheck(scene);
+  std::vector<Waypoint> out{dense.front()};
+  for (std::size_t i = 1; i < cut.size(); ++i) {
+    const CellQ goal = i + 1 == cut.size() ? dense.back().q : lift(cut[i]);
+    InterpolationResult seg = InterpolateJoint(cell_, out.back(), goal, p_.interpolation, check);
+    if (!seg.ok()) return dense;
+    out.insert(out.end(), seg.waypoints.begin() + 1, seg.waypoints.end());
+  }
+  return out;
+}
+
+double Planner::TyingMoveEstimate(const CellQ& a, const CellQ& b) const {
+  const int o = RobotOffset(kTyingRobot);
+  double t = 0.0;
+  for (int j = 0; j < kRobotDof; ++j) {
+    const auto& l = cell_.joint_limits()[static_cast<std::size_t>(o + j)];
+    const double d = std::abs(b[o + j] - a[o + j]);
+    const double v = l.max_speed * p_.tie.rank_speed_override;
+    const double acc = l.max_acceleration;
+    t = std::max(t, d < v * v / acc ? 2.0 * std::sqrt(d / acc) : d / v + v / acc);
+  }
+  return t;
 }
 
 bool Planner::ReturnAndRegrasp(model::RobotIndex r, bool middle_follows) {
@@ -896,6 +992,17 @@ bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_sc
                                    const std::vector<int>& gripping, CellQ& q_approach,
                                    std::vector<Waypoint>& in_path, std::string* why,
                                    std::string* reasons) {
+  std::vector<TieCandidate> found;
+  if (!FindTieCandidates(tie, q_scene, gripping, nullptr, 1, found, why, reasons)) return false;
+  q_approach = found.front().q_approach;
+  in_path = std::move(found.front().in_path);
+  return true;
+}
+
+bool Planner::FindTieCandidates(const model::TiePoint& tie, const CellQ& q_scene,
+                                const std::vector<int>& gripping, const CellQ* near, int want,
+                                std::vector<TieCandidate>& out, std::string* why,
+                                std::string* reasons) {
   const RigidTransform X_CellTie = world_.X_CellCage() * tie.X_CageTie;
   const double sep = cell_.description().min_gantry_x_separation_m;
   const double x_lo = q_scene[RobotOffset(0)] + sep;
@@ -904,37 +1011,32 @@ bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_sc
   const EdgeCheck check = MakeCheck(scene);
   const ArmQ arm_home = cell_.home().segment<6>(RobotOffset(kTyingRobot) + 3);
   const int o = RobotOffset(kTyingRobot);
+  const std::size_t first_size = out.size();
   RejectTally tally;
-  for (int s = 0; s < p_.tie.max_samples; ++s) {
-    if (Cancelled()) {
-      *why = "cancelled";
-      return false;
-    }
-    ++stats_.samples;
-    const double roll = rng_.Uniform(-M_PI, M_PI);
-    const RigidTransform X_tcp = X_CellTie * RigidTransform(geometry::RotZ(roll), Eigen::Vector3d::Zero());
-    auto g = SampleGantry(cell_, kTyingRobot, X_tcp, std::nullopt, p_.beta_alpha,
-                          p_.beta_beta, rng_);
-    if (!g) {
-      tally.Count("gantry samples outside the gantry travel");
-      continue;
-    }
-    if (x_lo > x_hi) {
-      tally.Count("gantry samples with no room at all between robots 1 and 3");
-      continue;
-    }
-    if (g->x() < x_lo || g->x() > x_hi) {
-      // The gantry order leaves the tying robot a window between the placing robots (often a
-      // few centimetres): keep the sampled y, z and take x uniformly in the window.
-      g->x() = rng_.Uniform(x_lo, x_hi);
-    }
+  // Every arm solution at gantry g for the tool at X_tcp: checked, and kept in `out`.
+  auto try_gantry = [&](const Eigen::Vector3d& g, const RigidTransform& X_tcp) {
     ++stats_.ik_calls;
-    const std::vector<ArmQ> sols = SolveArmIkAll(cell_, kTyingRobot, *g, X_tcp, arm_home);
+    const std::vector<ArmQ> sols = SolveArmIkAll(cell_, kTyingRobot, g, X_tcp, arm_home);
     if (sols.empty()) tally.Count("without an arm IK solution at the tie");
     for (std::size_t k = 0; k < sols.size() && k < static_cast<std::size_t>(p_.place.ik_per_sample); ++k) {
+      if (static_cast<int>(out.size() - first_size) >= want) return;
       CellQ q = q_scene;
-      q.segment<3>(o) = *g;
+      q.segment<3>(o) = g;
       q.segment<6>(o + 3) = sols[k];
+      RigidTransform X_tool = X_tcp;
+      if (near != nullptr && (*near)[o + 8] != q[o + 8]) {
+        // The tool's roll about the tie axis is free (it is sampled uniformly): keep joint 6 of
+        // `near` when that leaves the TCP on the tie and its axis on the tie's z (a tool
+        // symmetric about joint 6), so that the move to the tie does not turn the tool.
+        CellQ q6 = q;
+        q6[o + 8] = (*near)[o + 8];
+        const RigidTransform X6 = cell_.X_CellTcp(q6, kTyingRobot);
+        if ((X6.translation() - X_tcp.translation()).norm() < 1e-9 &&
+            (X6.rotation().col(2) - X_tcp.rotation().col(2)).norm() < 1e-9) {
+          q = q6;
+          X_tool = X6;
+        }
+      }
       if (!cell_.IsValidState(q)) {
         tally.Count("IK solutions breaking a cell limit");
         continue;
@@ -943,9 +1045,9 @@ bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_sc
         tally.Collision("IK solutions in collision at the tie", *pair);
         continue;
       }
-      const RigidTransform X_app = X_tcp * TransZ(-p_.tie.approach_m);
+      const RigidTransform X_app = X_tool * TransZ(-p_.tie.approach_m);
       ++stats_.ik_calls;
-      const auto arm_app = SolveArmIk(cell_, kTyingRobot, *g, X_app, sols[k]);
+      const auto arm_app = SolveArmIk(cell_, kTyingRobot, g, X_app, q.segment<6>(o + 3));
       if (!arm_app) {
         tally.Count("without IK at the approach");
         continue;
@@ -961,17 +1063,53 @@ bool Planner::FindTieConfiguration(const model::TiePoint& tie, const CellQ& q_sc
         continue;
       }
       InterpolationResult lin = InterpolateLinearTcp(cell_, Waypoint{qa, X_placed_},
-                                                     {{kTyingRobot, *g, X_tcp}}, p_.interpolation, check);
+                                                     {{kTyingRobot, g, X_tool}}, p_.interpolation, check);
       stats_.ik_calls += lin.ik_calls;
       if (!lin.ok()) {
         tally.Count(std::string("linear approaches failing (") + ToString(lin.failure) + ")");
         continue;
       }
-      q_approach = qa;
-      in_path = std::move(lin.waypoints);
-      return true;
+      out.push_back({qa, std::move(lin.waypoints)});
     }
+  };
+  auto enough = [&] { return static_cast<int>(out.size() - first_size) >= want; };
+  if (near != nullptr && x_lo <= x_hi) {
+    // The gantry where the tying robot stands now: a tie near the last one may need no gantry
+    // move at all (no random draw).
+    Eigen::Vector3d g = near->segment<3>(o);
+    g.x() = std::clamp(g.x(), x_lo, x_hi);
+    try_gantry(g, X_CellTie);  // a state outside a limit is rejected with its reason
   }
+  int extra = -1;  // samples left once one configuration is found (-1: none found yet)
+  for (int s = 0; s < p_.tie.max_samples && !enough(); ++s) {
+    if (Cancelled()) {
+      *why = "cancelled";
+      return false;
+    }
+    if (extra < 0 && out.size() > first_size) extra = p_.tie.extra_samples;
+    if (extra >= 0 && extra-- == 0) break;
+    ++stats_.samples;
+    geometry::RandomGenerator& rng = Rng();
+    const double roll = rng.Uniform(-M_PI, M_PI);
+    const RigidTransform X_tcp = X_CellTie * RigidTransform(geometry::RotZ(roll), Eigen::Vector3d::Zero());
+    auto g = SampleGantry(cell_, kTyingRobot, X_tcp, std::nullopt, p_.beta_alpha,
+                          p_.beta_beta, rng);
+    if (!g) {
+      tally.Count("gantry samples outside the gantry travel");
+      continue;
+    }
+    if (x_lo > x_hi) {
+      tally.Count("gantry samples with no room at all between robots 1 and 3");
+      continue;
+    }
+    if (g->x() < x_lo || g->x() > x_hi) {
+      // The gantry order leaves the tying robot a window between the placing robots (often a
+      // few centimetres): keep the sampled y, z and take x uniformly in the window.
+      g->x() = rng.Uniform(x_lo, x_hi);
+    }
+    try_gantry(*g, X_tcp);
+  }
+  if (out.size() > first_size) return true;
   std::string holders;
   for (int r : gripping) holders += (holders.empty() ? "" : " and ") + std::to_string(r + 1);
   *why = "no configuration of robot 2 reaches tie #" + std::to_string(tie.id.value()) +
@@ -1116,6 +1254,15 @@ bool Planner::PlanTiePhase() {
   // come back and grip; then the ties are undone from the last to the first, and after each the
   // robots that the build released before it come back.
   if (!DeriveTieInstructions()) return false;
+  // After the derivation (which draws from the bar's generator as before), the tie phase draws
+  // from a generator of its own, keyed by one draw of the bar's: how many samples its searches
+  // take does not reshuffle the transport search's samples.
+  geometry::RandomGenerator tie_rng = geometry::RandomGenerator::FromKey(rng_.NextU64());
+  tie_rng_ = &tie_rng;
+  struct ResetTieRng {
+    geometry::RandomGenerator*& p;
+    ~ResetTieRng() { p = nullptr; }
+  } reset_tie_rng{tie_rng_};
   const std::vector<model::TiePoint>& ties = ties_;
   std::vector<int> released;
   for (const model::Release& r : releases_) {
@@ -1162,9 +1309,9 @@ bool Planner::PlanTiePhase() {
       gripping_at_tie.push_back(r);
     }
     std::sort(gripping_at_tie.begin(), gripping_at_tie.end());
-    CellQ q_app;
-    std::vector<Waypoint> in_path;
-    bool found = false;
+    // Candidates: the configuration the derivation found in this scene, and up to
+    // TieParams::candidates found here from where the tying robot stands now.
+    std::vector<TieCandidate> cands;
     if (auto it = found_ties_.find(tie.id.value()); it != found_ties_.end()) {
       // The placing robots stand where the derivation checked this tie (up to IK rounding).
       for (const FoundTie& f : it->second) {
@@ -1173,22 +1320,76 @@ bool Planner::PlanTiePhase() {
             (f.q_scene.segment<kRobotDof>(RobotOffset(0)) - q_scene.segment<kRobotDof>(RobotOffset(0))).cwiseAbs().maxCoeff(),
             (f.q_scene.segment<kRobotDof>(RobotOffset(2)) - q_scene.segment<kRobotDof>(RobotOffset(2))).cwiseAbs().maxCoeff());
         if (d > 1e-6) continue;
-        q_app = f.q_approach;
+        CellQ q_app = f.q_approach;
         q_app.segment<kRobotDof>(RobotOffset(0)) = q_scene.segment<kRobotDof>(RobotOffset(0));
         q_app.segment<kRobotDof>(RobotOffset(2)) = q_scene.segment<kRobotDof>(RobotOffset(2));
-        in_path = f.in_path;
-        found = true;
+        cands.push_back({q_app, f.in_path});
         break;
       }
     }
-    if (!found && !SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
+    if (p_.tie.candidates > static_cast<int>(cands.size())) {
+      std::string why_none;
+      const int want = p_.tie.candidates - static_cast<int>(cands.size());
+      if (!FindTieCandidates(tie, q_scene, gripping_at_tie, &cur_.q, want, cands, &why_none)) {
+        if (why_none == "cancelled") return false;
+        if (cands.empty()) {
+          plan_.failed_tie = tie.id;
+          return Fail(PlanStatus::kNoTieConfiguration, why_none, &q_scene);
+        }
+      }
+    }
+    if (cands.empty()) {
+      CellQ q_app;
+      std::vector<Waypoint> in_path;
+      if (!SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
+      cands.push_back({q_app, std::move(in_path)});
+    }
     const BarScene scene{gripping_now_, false, nullptr};
+    auto goal_of = [&](const TieCandidate& c) {
+      CellQ goal = cur_.q;
+      goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) = c.q_approach.segment<kRobotDof>(RobotOffset(kTyingRobot));
+      return goal;
+    };
+    // Ranked by the time of a straight move from where the tying robot stands (and for the
+    // build's first tie also on to its safe place, where the build comes from).
+    CellQ q_safe_tying = cur_.q;
+    q_safe_tying.segment<kRobotDof>(RobotOffset(kTyingRobot)) = q_place_.segment<kRobotDof>(RobotOffset(kTyingRobot));
+    std::vector<std::pair<double, std::size_t>> rank;
+    for (std::size_t c = 0; c < cands.size(); ++c) {
+      const CellQ g = goal_of(cands[c]);
+      double t = TyingMoveEstimate(cur_.q, g);
+      if (k == 0) t += TyingMoveEstimate(g, q_safe_tying);
+      rank.push_back({t, c});
+    }
+    std::stable_sort(rank.begin(), rank.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    // The best ranked one that a direct joint move reaches; else the best through FreeMove
+    // (gantry moves, RRT-Connect) and the folded via, then the next ones.
+    std::optional<std::vector<Waypoint>> path;
     MotionKind motion = MotionKind::kJoint;
     std::string why;
-    CellQ goal = cur_.q;
-    goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) =
-        q_app.segment<kRobotDof>(RobotOffset(kTyingRobot));
-    auto path = TyingMove(cur_, goal, scene, &motion, &why);
+    std::size_t chosen = rank.front().second;
+    const EdgeCheck check = MakeCheck(scene);
+    for (const auto& [t, c] : rank) {
+      InterpolationResult direct = InterpolateJoint(cell_, cur_, goal_of(cands[c]), p_.interpolation, check);
+      if (direct.ok()) {
+        path = std::move(direct.waypoints);
+        chosen = c;
+        break;
+      }
+    }
+    for (std::size_t r = 0; !path && r < rank.size() && r < 3; ++r) {
+      chosen = rank[r].second;
+      std::string w;
+      path = TyingMove(cur_, goal_of(cands[chosen]), scene, &motion, &w);
+      if (r == 0) why = w;
+      if (w == "cancelled") {
+        why = w;
+        break;
+      }
+    }
+    CellQ goal = goal_of(cands[chosen]);
+    std::vector<Waypoint> in_path = std::move(cands[chosen].in_path);
     if (!path) {
       plan_.failed_tie = tie.id;
       return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,

@@ -66,6 +66,21 @@ struct TieParams {
   // other, past the arm that holds the stirrup; two legs with one narrow end each solve where
   // one RRT with two narrow ends did not (docs/decisions.md, "Tie paths (2026-12-14)").
   bool via_folded = true;
+  // Tie configurations near the last (docs/decisions.md, "Tie time (2026-12-14, morning)"): the
+  // tie phase collects up to this many valid configurations of each tie (the one the release
+  // derivation found, one at the tying robot's present gantry position, random samples) and
+  // takes the one it reaches fastest: ranked by the time of a straight joint move from where
+  // it stands (TyingMoveEstimate), the first that a direct joint move reaches, else the best
+  // through the free-move search. 1: the first found, as before.
+  int candidates = 6;
+  // Random samples drawn after the first valid configuration of a tie to find the others.
+  int extra_samples = 40;
+  // The speed override at which candidates are ranked (TimingParams' default).
+  double rank_speed_override = 0.5;
+  // Random partial shortcuts of every free path of the tying robot that is not one joint move
+  // (ShortcutPathPartial; its corners are where the timed path slows down to nearly a stop).
+  // 0: only the RRT's own shortcutting.
+  int smooth_attempts = 80;
 };
 
 // Pick-and-place search (seed §5.4).

@@ -212,4 +212,41 @@ std::vector<Eigen::VectorXd> ShortcutPath(std::vector<Eigen::VectorXd> path,
   return out;
 }
 
+std::vector<Eigen::VectorXd> ShortcutPathPartial(std::vector<Eigen::VectorXd> path,
+                                                 const MotionValidFn& motion_valid,
+                                                 const Uniform01& uniform01, int attempts,
+                                                 const Eigen::VectorXd& inv_speed) {
+  auto edge_len = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return ((b - a).cwiseAbs().cwiseProduct(inv_speed)).maxCoeff();
+  };
+  // The point at arc length `t` of the path with cumulative lengths `cum`: its edge and state.
+  auto locate = [&](const std::vector<double>& cum, double t, std::size_t& edge) {
+    edge = static_cast<std::size_t>(std::upper_bound(cum.begin(), cum.end(), t) - cum.begin());
+    edge = std::clamp<std::size_t>(edge == 0 ? 0 : edge - 1, 0, path.size() - 2);
+    const double l = cum[edge + 1] - cum[edge];
+    const double f = l > 0.0 ? std::clamp((t - cum[edge]) / l, 0.0, 1.0) : 0.0;
+    return Eigen::VectorXd(path[edge] + f * (path[edge + 1] - path[edge]));
+  };
+  for (int a = 0; a < attempts && path.size() > 2; ++a) {
+    std::vector<double> cum(path.size(), 0.0);
+    for (std::size_t i = 1; i < path.size(); ++i) cum[i] = cum[i - 1] + edge_len(path[i - 1], path[i]);
+    const double total = cum.back();
+    if (!(total > 0.0)) break;
+    double t1 = uniform01() * total;
+    double t2 = uniform01() * total;
+    if (t1 > t2) std::swap(t1, t2);
+    std::size_t e1 = 0, e2 = 0;
+    const Eigen::VectorXd p1 = locate(cum, t1, e1);
+    const Eigen::VectorXd p2 = locate(cum, t2, e2);
+    if (e1 == e2) continue;  // on one straight edge already
+    if (!motion_valid(p1, p2)) continue;
+    std::vector<Eigen::VectorXd> next(path.begin(), path.begin() + static_cast<std::ptrdiff_t>(e1 + 1));
+    if ((p1 - next.back()).cwiseAbs().maxCoeff() > 0.0) next.push_back(p1);
+    if ((p2 - path[e2 + 1]).cwiseAbs().maxCoeff() > 0.0) next.push_back(p2);
+    next.insert(next.end(), path.begin() + static_cast<std::ptrdiff_t>(e2 + 1), path.end());
+    path = std::move(next);
+  }
+  return ShortcutPath(std::move(path), motion_valid, uniform01, 0);
+}
+
 }  // namespace rebarcell::planning

@@ -56,4 +56,16 @@ std::vector<Eigen::VectorXd> ShortcutPath(std::vector<Eigen::VectorXd> path,
                                           const MotionValidFn& motion_valid,
                                           const Uniform01& uniform01, int attempts);
 
+// Deterministic partial shortcutting (docs/decisions.md, "Tie time (2026-12-14, morning)"):
+// `attempts` times, two points drawn uniformly along the path by its length in the metric
+// max_j |dq_j| * inv_speed_j (the time of an edge at full speed), anywhere on its edges, are
+// joined directly when they lie on different edges and `motion_valid` accepts the straight
+// motion between them; the path between them is replaced by that edge. Then the greedy pass of
+// ShortcutPath. First and last states are kept; every edge of the result was accepted by
+// `motion_valid` or is a piece of an edge of `path`. `inv_speed` has the states' size.
+std::vector<Eigen::VectorXd> ShortcutPathPartial(std::vector<Eigen::VectorXd> path,
+                                                 const MotionValidFn& motion_valid,
+                                                 const Uniform01& uniform01, int attempts,
+                                                 const Eigen::VectorXd& inv_speed);
+
 }  // namespace rebarcell::planning

@@ -248,4 +248,72 @@ TimedBarPlan TimeParameterize(const kinematics::CellModel& cell, const BarPlan& 
   return TimeParameterizeSegments(cell.joint_limits(), plan.segments, dwell, params);
 }
 
+void TieTimeBreakdown::Add(const TieTimeBreakdown& o) {
+  ties += o.ties;
+  tying_time_s += o.tying_time_s;
+  to_first_tie_s += o.to_first_tie_s;
+  between_ties_s += o.between_ties_s;
+  linear_in_s += o.linear_in_s;
+  dwell_s += o.dwell_s;
+  linear_out_s += o.linear_out_s;
+  free_moves += o.free_moves;
+  direct_moves += o.direct_moves;
+  free_straight_s += o.free_straight_s;
+  after_last_tie_s += o.after_last_tie_s;
+}
+
+TieTimeBreakdown BreakDownTieTime(const std::array<kinematics::JointLimits, kCellDof>& limits,
+                                  const std::vector<Segment>& segments, const TimedBarPlan& timed,
+                                  const TimingParams& params) {
+  CheckInputs(limits, params);
+  if (timed.segments.size() != segments.size()) {
+    throw std::invalid_argument("tie time breakdown: " + std::to_string(segments.size()) +
+                                " segments, " + std::to_string(timed.segments.size()) + " timed");
+  }
+  TieTimeBreakdown b;
+  bool tied = false;
+  int last_tie = -1;
+  for (std::size_t s = 0; s < segments.size(); ++s) {
+    const Segment& seg = segments[s];
+    const TimedSegment& ts = timed.segments[s];
+    if (ts.t_s.size() != seg.waypoints.size()) {
+      throw std::invalid_argument("tie time breakdown: segment " + std::to_string(s) +
+                                  " has " + std::to_string(seg.waypoints.size()) +
+                                  " waypoints, " + std::to_string(ts.t_s.size()) + " timed");
+    }
+    if (seg.kind != SegmentKind::kTie) continue;
+    last_tie = static_cast<int>(s);
+    const double d = ts.end_s - ts.start_s;
+    b.tying_time_s += d;
+    if (seg.tie_contact) {
+      if (ts.dwell_waypoint) {
+        ++b.ties;
+        tied = true;
+        const double at = ts.t_s[static_cast<std::size_t>(*ts.dwell_waypoint)];
+        b.linear_in_s += at - ts.start_s;
+        b.dwell_s += ts.dwell_s;
+        b.linear_out_s += ts.end_s - at - ts.dwell_s;
+      } else {
+        b.linear_out_s += d;
+      }
+      continue;
+    }
+    ++b.free_moves;
+    if (seg.motion == MotionKind::kJoint) ++b.direct_moves;
+    (tied ? b.between_ties_s : b.to_first_tie_s) += d;
+    if (seg.waypoints.size() >= 2 && seg.waypoints.front().q != seg.waypoints.back().q) {
+      const std::vector<const CellQ*> ends{&seg.waypoints.front().q, &seg.waypoints.back().q};
+      b.free_straight_s += TimeRun(limits, ends, params.speed_override).front();
+    }
+  }
+  for (std::size_t s = static_cast<std::size_t>(last_tie + 1); last_tie >= 0 && s < segments.size(); ++s) {
+    const Segment& seg = segments[s];
+    if (seg.kind == SegmentKind::kHome && seg.robot && *seg.robot == 1) {
+      b.after_last_tie_s = timed.segments[s].end_s - timed.segments[s].start_s;
+      break;
+    }
+  }
+  return b;
+}
+
 }  // namespace rebarcell::planning

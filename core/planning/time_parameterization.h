@@ -76,4 +76,35 @@ TimedBarPlan TimeParameterizeSegments(const std::array<kinematics::JointLimits, 
 TimedBarPlan TimeParameterize(const kinematics::CellModel& cell, const BarPlan& plan,
                               const TimingParams& params);
 
+// Where the tying time of a bar goes (docs/decisions.md, "Tie time (2026-12-14, morning)"): the
+// kTie segments of `segments` timed by `timed`, split by what the tying robot does. The parts
+// add up to `tying_time_s` (TimedBarPlan::tying_time_s of the same plan).
+struct TieTimeBreakdown {
+  int ties = 0;                 // dwells (ties made)
+  double tying_time_s = 0.0;    // every kTie segment
+  double to_first_tie_s = 0.0;  // free moves before a bar's first tie (from the safe place)
+  double between_ties_s = 0.0;  // free moves from one tie's approach to the next
+  double linear_in_s = 0.0;     // in contact, from the approach to the tie
+  double dwell_s = 0.0;         // at the tie
+  double linear_out_s = 0.0;    // in contact, from the tie back to the approach
+  int free_moves = 0;           // kTie segments without contact
+  int direct_moves = 0;         // ... of them one joint interpolation (MotionKind::kJoint)
+  // The free moves' time if each were one straight joint move from its start to its end at rest
+  // (not checked for collision: a lower bound of what a shorter path could give).
+  double free_straight_s = 0.0;
+  // The tying robot's move from its last tie to where it waits (the kHome segment of robot 2
+  // after the last kTie segment); not tying time, reported for comparison.
+  double after_last_tie_s = 0.0;
+
+  // Sums the counts and times of `other` into this.
+  void Add(const TieTimeBreakdown& other);
+};
+
+// The breakdown of one bar. `timed` must be TimeParameterizeSegments of `segments` (same
+// counts; throws std::invalid_argument otherwise) under `limits` and `params` (used for the
+// straight-move bound). Pure function; thread-safe.
+TieTimeBreakdown BreakDownTieTime(const std::array<kinematics::JointLimits, kCellDof>& limits,
+                                  const std::vector<Segment>& segments, const TimedBarPlan& timed,
+                                  const TimingParams& params);
+
 }  // namespace rebarcell::planning

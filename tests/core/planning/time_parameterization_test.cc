@@ -293,5 +293,72 @@ TEST(TimeParameterization, OneDwellPerTieAcrossItsSegments) {
   EXPECT_NEAR(t.cycle_time_s, 1.5, 1e-12);  // no motion: only the one dwell
 }
 
+// The tie time breakdown (docs/decisions.md, "Tie time (2026-12-14, morning)"): two ties, each
+// a free move to its approach (the first from the safe place), the move in with the dwell and
+// the move out; then robot 2's move to its waiting place, which is not tying time. The parts
+// add up to the tying time and each is the hand-computed trapezoid.
+TEST(TimeParameterization, TieTimeBreakdownSplitsTheTyingTime) {
+  const Limits limits = UniformLimits(1.0, 2.0);
+  TimingParams params;  // 0.5 m/s, 2 m/s^2, 1 s dwell
+  auto tie_segment = [](Segment s, bool contact, int tie) {
+    s.kind = SegmentKind::kTie;
+    s.robot = 1;
+    s.tie = model::TieId(tie);
+    s.tie_contact = contact;
+    return s;
+  };
+  // A 1 m free move takes 2.25 s (see StraightMoveMatchesTrapezoid), 0.5 m in or out 1.25 s.
+  const Segment free = StraightMove(9, 1.0, 201);
+  const Segment in = StraightMove(10, 0.5, 101);
+  Segment out = in;
+  std::reverse(out.waypoints.begin(), out.waypoints.end());
+  std::vector<Segment> segs = {tie_segment(free, false, 1), tie_segment(in, true, 1),
+                               tie_segment(out, true, 1),   tie_segment(free, false, 2),
+                               tie_segment(in, true, 2),    tie_segment(out, true, 2)};
+  // A free move made of two straight pieces at a right angle (nearly stops at the corner):
+  // about 2 x 2.25 s; 2.25 s as one straight move from its start to its end (both joints 1 m).
+  Segment corner = StraightMove(9, 1.0, 201);
+  for (int i = 1; i <= 200; ++i) {
+    Waypoint w = corner.waypoints.back();
+    w.q[11] = 1.0 * i / 200;
+    corner.waypoints.push_back(w);
+  }
+  segs[3] = tie_segment(corner, false, 2);
+  Segment home = StraightMove(12, 0.25, 51);
+  home.kind = SegmentKind::kHome;
+  home.robot = 1;
+  segs.push_back(home);
+  const std::vector<std::optional<int>> dwell = {std::nullopt, 100, std::nullopt, std::nullopt,
+                                                 100,          std::nullopt, std::nullopt};
+  const TimedBarPlan t = TimeParameterizeSegments(limits, segs, dwell, params);
+  const TieTimeBreakdown b = BreakDownTieTime(limits, segs, t, params);
+  EXPECT_EQ(b.ties, 2);
+  EXPECT_DOUBLE_EQ(b.tying_time_s, t.tying_time_s);
+  EXPECT_NEAR(b.to_first_tie_s + b.between_ties_s + b.linear_in_s + b.dwell_s + b.linear_out_s,
+              b.tying_time_s, 1e-9);
+  EXPECT_NEAR(b.to_first_tie_s, 2.25, 1e-9);
+  // Nearly two rest-to-rest moves: the corner is passed a little above zero speed, and near
+  // it the path acceleration leaves room for the turn (docs/decisions.md, "Corners").
+  EXPECT_GT(b.between_ties_s, 4.4);
+  EXPECT_LT(b.between_ties_s, 4.7);
+  EXPECT_NEAR(b.linear_in_s, 2 * 1.25, 1e-9);
+  EXPECT_NEAR(b.dwell_s, 2.0, 1e-12);
+  EXPECT_NEAR(b.linear_out_s, 2 * 1.25, 1e-9);
+  EXPECT_EQ(b.free_moves, 2);
+  EXPECT_EQ(b.direct_moves, 2);  // StraightMove's motion kind is the default, kJoint
+  EXPECT_NEAR(b.free_straight_s, 2.25 + 2.25, 1e-9);
+  // 0.25 m reaches the cruise speed (0.0625 m each to speed up and to stop): 0.25 / 0.5 + 0.5 / 2.
+  EXPECT_NEAR(b.after_last_tie_s, 0.75, 1e-9);
+  TieTimeBreakdown sum;
+  sum.Add(b);
+  sum.Add(b);
+  EXPECT_EQ(sum.ties, 4);
+  EXPECT_NEAR(sum.tying_time_s, 2.0 * b.tying_time_s, 1e-9);
+  // A timing of another plan is rejected.
+  TimedBarPlan wrong = t;
+  wrong.segments.pop_back();
+  EXPECT_THROW(BreakDownTieTime(limits, segs, wrong, params), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace rebarcell::planning
