@@ -695,7 +695,11 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     return std::move(direct.waypoints);
   }
   if (!StateValid(q_goal, scene, from.X_CellBar)) {
-    *why = "the goal configuration is not valid";
+    // Say why, for a person: a cell limit (gantry order, travel, joint) or the colliding pair.
+    const std::optional<std::string> pair =
+        cell_.IsValidState(q_goal) ? CollidingPair(q_goal, scene, from.X_CellBar) : std::nullopt;
+    *why = "the goal configuration is not valid (" +
+           (pair ? "in collision: " + *pair : std::string("it breaks a cell limit")) + ")";
     return std::nullopt;
   }
   // Gantry moves first (ours, before the RRT): through one or two via states built from the
@@ -1344,68 +1348,115 @@ bool Planner::PlanTiePhase() {
       if (!SampleTieConfiguration(tie, q_scene, gripping_at_tie, q_app, in_path)) return false;
       cands.push_back({q_app, std::move(in_path)});
     }
-    const BarScene scene{gripping_now_, false, nullptr};
-    auto goal_of = [&](const TieCandidate& c) {
-      CellQ goal = cur_.q;
-      goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) = c.q_approach.segment<kRobotDof>(RobotOffset(kTyingRobot));
-      return goal;
+    // The tying robot to the approach of this tie (from home, or from the tie after it), the
+    // chosen candidate's linear path in left in `in_path`.
+    const std::optional<model::TieId> from_tie =
+        k + 1 == static_cast<int>(ties.size())
+            ? std::nullopt
+            : std::optional<model::TieId>(ties[static_cast<std::size_t>(k + 1)].id);
+    std::vector<Waypoint> in_path;
+    auto to_approach = [&]() {
+      const BarScene scene{gripping_now_, false, nullptr};
+      auto goal_of = [&](const TieCandidate& c) {
+        CellQ goal = cur_.q;
+        goal.segment<kRobotDof>(RobotOffset(kTyingRobot)) = c.q_approach.segment<kRobotDof>(RobotOffset(kTyingRobot));
+        return goal;
+      };
+      // Ranked by the time of a straight move from where the tying robot stands (and for the
+      // build's first tie also on to its safe place, where the build comes from).
+      CellQ q_safe_tying = cur_.q;
+      q_safe_tying.segment<kRobotDof>(RobotOffset(kTyingRobot)) = q_place_.segment<kRobotDof>(RobotOffset(kTyingRobot));
+      std::vector<std::pair<double, std::size_t>> rank;
+      for (std::size_t c = 0; c < cands.size(); ++c) {
+        const CellQ g = goal_of(cands[c]);
+        double t = TyingMoveEstimate(cur_.q, g);
+        if (k == 0) t += TyingMoveEstimate(g, q_safe_tying);
+        rank.push_back({t, c});
+      }
+      std::stable_sort(rank.begin(), rank.end(),
+                       [](const auto& x, const auto& y) { return x.first < y.first; });
+      // The best ranked one that a direct joint move reaches; else the best through FreeMove
+      // (gantry moves, RRT-Connect) and the folded via, then the next ones.
+      std::optional<std::vector<Waypoint>> path;
+      MotionKind motion = MotionKind::kJoint;
+      std::string why;
+      std::size_t chosen = rank.front().second;
+      const EdgeCheck check = MakeCheck(scene);
+      for (const auto& [t, c] : rank) {
+        InterpolationResult direct = InterpolateJoint(cell_, cur_, goal_of(cands[c]), p_.interpolation, check);
+        if (direct.ok()) {
+          path = std::move(direct.waypoints);
+          chosen = c;
+          break;
+        }
+      }
+      for (std::size_t r = 0; !path && r < rank.size() && r < 3; ++r) {
+        chosen = rank[r].second;
+        std::string w;
+        path = TyingMove(cur_, goal_of(cands[chosen]), scene, &motion, &w);
+        if (r == 0) why = w;
+        if (w == "cancelled") {
+          why = w;
+          break;
+        }
+      }
+      const CellQ goal = goal_of(cands[chosen]);
+      if (!path) {
+        plan_.failed_tie = tie.id;
+        return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
+                    "robot 2 cannot reach the approach of tie #" + std::to_string(tie.id.value()) +
+                        ": " + why,
+                    &goal);
+      }
+      in_path = cands[chosen].in_path;
+      Add(from_tie ? DeconstructionKind::kUntie : DeconstructionKind::kLeaveHome, motion,
+          std::move(*path), scene, kTyingRobot, from_tie, false, true);
+      return true;
     };
-    // Ranked by the time of a straight move from where the tying robot stands (and for the
-    // build's first tie also on to its safe place, where the build comes from).
-    CellQ q_safe_tying = cur_.q;
-    q_safe_tying.segment<kRobotDof>(RobotOffset(kTyingRobot)) = q_place_.segment<kRobotDof>(RobotOffset(kTyingRobot));
-    std::vector<std::pair<double, std::size_t>> rank;
-    for (std::size_t c = 0; c < cands.size(); ++c) {
-      const CellQ g = goal_of(cands[c]);
-      double t = TyingMoveEstimate(cur_.q, g);
-      if (k == 0) t += TyingMoveEstimate(g, q_safe_tying);
-      rank.push_back({t, c});
-    }
-    std::stable_sort(rank.begin(), rank.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
-    // The best ranked one that a direct joint move reaches; else the best through FreeMove
-    // (gantry moves, RRT-Connect) and the folded via, then the next ones.
-    std::optional<std::vector<Waypoint>> path;
-    MotionKind motion = MotionKind::kJoint;
-    std::string why;
-    std::size_t chosen = rank.front().second;
-    const EdgeCheck check = MakeCheck(scene);
-    for (const auto& [t, c] : rank) {
-      InterpolationResult direct = InterpolateJoint(cell_, cur_, goal_of(cands[c]), p_.interpolation, check);
-      if (direct.ok()) {
-        path = std::move(direct.waypoints);
-        chosen = c;
-        break;
-      }
-    }
-    for (std::size_t r = 0; !path && r < rank.size() && r < 3; ++r) {
-      chosen = rank[r].second;
-      std::string w;
-      path = TyingMove(cur_, goal_of(cands[chosen]), scene, &motion, &w);
-      if (r == 0) why = w;
-      if (w == "cancelled") {
-        why = w;
-        break;
-      }
-    }
-    CellQ goal = goal_of(cands[chosen]);
-    std::vector<Waypoint> in_path = std::move(cands[chosen].in_path);
-    if (!path) {
-      plan_.failed_tie = tie.id;
-      return Fail(why == "cancelled" ? PlanStatus::kCancelled : PlanStatus::kNoFreePath,
-                  "robot 2 cannot reach the approach of tie #" + std::to_string(tie.id.value()) +
-                      ": " + why,
-                  &goal);
-    }
-    if (k + 1 == static_cast<int>(ties.size())) {
-      Add(DeconstructionKind::kLeaveHome, motion, std::move(*path), scene, kTyingRobot,
-          std::nullopt, false, true);
-    } else {
-      Add(DeconstructionKind::kUntie, motion, std::move(*path), scene, kTyingRobot,
-          ties[static_cast<std::size_t>(k + 1)].id, false, true);
-    }
+    const Waypoint at_start = cur_;
+    const std::vector<int> gripping_at_start = gripping_now_;
+    const std::size_t decon_at_start = decon_.size();
+    if (!to_approach()) return false;
+    bool returned = true;
     for (int r : pending) {
-      if (!ReturnAndRegrasp(r, false)) return false;
+      if (!ReturnAndRegrasp(r, false)) {
+        returned = false;
+        break;
+      }
+    }
+    if (!returned) {
+      // The released robots could not come back past the tying robot at this tie's approach
+      // (rc6 A-23: robot 1's forearm above its grip hits the tying tool). Build order: after
+      // this tie the tying robot steps aside to its waiting place, the robot lets go and leaves,
+      // and only then the tying robot goes on to the next tie. De-construction: from the next
+      // tie to the waiting place, the robots return (the waiting robot keeping between the
+      // outer two), then to this tie's approach.
+      if (plan_.status == PlanStatus::kCancelled || !p_.tie.wait_aside_for_returns) return false;
+      const std::string direct = plan_.message;
+      decon_.resize(decon_at_start);
+      cur_ = at_start;
+      gripping_now_ = gripping_at_start;
+      const BarScene scene{gripping_now_, false, nullptr};
+      MotionKind motion = MotionKind::kJoint;
+      std::string why;
+      auto aside = TyingMove(cur_, Idle(cur_.q), scene, &motion, &why);
+      if (!aside) {
+        if (why == "cancelled") return Fail(PlanStatus::kCancelled, why);
+        plan_.message = direct + "; nor with robot 2 waiting aside: it cannot get there from tie #" +
+                        std::to_string(from_tie ? from_tie->value() : 0) + ": " + why;
+        return false;
+      }
+      Add(DeconstructionKind::kUntie, motion, std::move(*aside), scene, kTyingRobot, from_tie,
+          false, true);
+      for (int r : pending) {
+        if (!ReturnAndRegrasp(r, /*middle_follows=*/true)) {
+          if (plan_.status != PlanStatus::kCancelled) {
+            plan_.message = direct + "; nor with robot 2 waiting aside: " + plan_.message;
+          }
+          return false;
+        }
+      }
+      if (!to_approach()) return false;
     }
     pending.clear();
     // The linear path in was checked in the tie's scene; take the other robots' joints exactly

@@ -81,6 +81,12 @@ struct TieParams {
   // (ShortcutPathPartial; its corners are where the timed path slows down to nearly a stop).
   // 0: only the RRT's own shortcutting.
   int smooth_attempts = 80;
+  // When a placing robot released before the next tie (build order) cannot let go and leave
+  // past the tying robot standing at the approach of the tie made just before, the tying robot
+  // first steps aside to its waiting place (PlannerParams::idle_tying_*), the robot leaves,
+  // and then the tying robot goes to the next tie. Tried only after the direct order failed
+  // (docs/decisions.md, "rc6 bars (2026-12-14, morning)").
+  bool wait_aside_for_returns = true;
 };
 
 // Pick-and-place search (seed §5.4).
