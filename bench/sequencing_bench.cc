@@ -20,15 +20,23 @@ struct Named {
   const char* label;
   const char* name;
   const char* variant;
+  const char* cell;  // cells/<cell>.json
 };
-const Named kCages[] = {{"rc1", "rc1", ""}, {"rc2", "rc2", ""}, {"rc3-hoops", "rc3", ""},
-                        {"rc3-helix", "rc3", "helix"}, {"rc4", "rc4", ""}, {"rc5", "rc5", ""},
-                        {"rc6", "rc6", ""}};
+// rc1 on the table cannot be built in this cell (docs/decisions.md "rc1 cannot be built in this
+// cell"); rc1-jig is rc1 on its beam jig in the beam-jig cell, the variant that is built.
+const Named kCages[] = {{"rc1", "rc1", "", "default"},           {"rc1-jig", "rc1", "jig", "beam-jig"},
+                        {"rc2", "rc2", "", "default"},           {"rc3-hoops", "rc3", "", "default"},
+                        {"rc3-helix", "rc3", "helix", "default"}, {"rc4", "rc4", "", "default"},
+                        {"rc5", "rc5", "", "default"},           {"rc6", "rc6", "", "default"}};
 
 const planning::PlanningScene& SceneFor(const Named& n) {
-  static const auto cell = std::make_shared<const kinematics::CellModel>(
-      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/default.json"));
+  static std::map<std::string, std::shared_ptr<const kinematics::CellModel>> cells;
   static std::map<std::string, std::unique_ptr<planning::PlanningScene>> scenes;
+  auto& cell = cells[n.cell];
+  if (!cell) {
+    cell = std::make_shared<const kinematics::CellModel>(
+        formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/" + n.cell + ".json"));
+  }
   auto& s = scenes[n.label];
   if (!s) {
     model::Cage cage = model::GenerateReferenceCage(n.name, n.variant);

@@ -195,7 +195,7 @@ GripChoice ChooseGrips(const model::Rebar& bar, const std::vector<double>& cross
   }
   if (placed.size() == 2) {
     const Vector3d a = placed[0].X_CellGrip.translation(), b = placed[1].X_CellGrip.translation();
-    const bool swap = b.x() < a.x() - 1e-3 || (std::abs(b.x() - a.x()) <= 1e-3 && b.y() < a.y());
+    const bool swap = b.x() < a.x() - o.same_x_m || (std::abs(b.x() - a.x()) <= o.same_x_m && b.y() < a.y());
     if (swap) std::swap(placed[0], placed[1]);
   }
   const RigidTransform X_RebarCell = X_CellRebar.inverse();

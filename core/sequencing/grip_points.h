@@ -27,10 +27,14 @@ struct GripOptions {
   // Length of the gripper + wrist along its axis, checked free of the bar's own other parts
   // when choosing the approach direction of a leg.
   double approach_check_m = 0.45;
+  // Grips closer than this along the cell's x count as at the same x: robot 0 then gets the
+  // one with the smaller y. (A closed link's two legs are a hook offset, 3.5 mm on rc1, apart
+  // along x; by x alone, links with mirrored hooks gave robot 0 the other leg.)
+  double same_x_m = 0.05;
 };
 
 // What ChooseGrips returns: two grips (in order robot 0, robot 2: robot 0 gets the grip with the
-// smaller x in the cell, ties broken by smaller y) and notes for the report (a grip that could
+// smaller x in the cell, ties (GripOptions::same_x_m) broken by smaller y) and notes for the report (a grip that could
 // not be cleared from a crossing within max_shift_m keeps its nominal place and says so).
 struct GripChoice {
   std::vector<model::GripPoint> grips;

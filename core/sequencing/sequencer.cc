@@ -207,6 +207,18 @@ class Sequencer {
   }
   // Support rules for removing bar c from `present` (order search and checks).
   bool SelfSupported(int c, const std::vector<char>& present_before) const;
+  // "jig holders at <post>, <post>" when a support stands beyond each end of straight bar `g`
+  // (SequencerParams::holder_reach_m), else "".
+  std::string HeldByJig(const BarGeo& g) const;
+  // The placing robots' tool bodies at the grips of bar i with the bar at X_CellBar: the
+  // smallest clearance to the closed bars (links, hoops) in `mask` (surface distance; negative
+  // = overlap), and that bar's cage index. Capsules of the cell's gripper; boxes as the capsule
+  // along their longest axis through their centre that contains them. Closed bars only: a bar
+  // threaded through closed links cannot be held by its grippers (rc1's longitudinal bars
+  // through the stirrups); against open bars the oracle keeps to the bar alone as before (rc4's
+  // and rc6's orders are the same as before; docs/decisions.md "Sequencing (2026-12-14,
+  // morning)" says what that leaves open).
+  std::pair<double, int> GripperClearance(int i, const RigidTransform& X_CellBar, const col::BarMask& mask) const;
 
   const planning::PlanningScene& scene_;
   const kin::CellModel& cell_;
@@ -226,6 +238,15 @@ class Sequencer {
   std::vector<std::vector<model::GripPoint>> grips_;
   std::vector<std::vector<std::string>> grip_notes_;
   std::vector<std::vector<double>> crossing_s_;
+  std::vector<geometry::SampledCurve> own_curves_;  // each bar's sampled centreline (arc lengths)
+  // Tool bodies of the placing robots as capsules in their TCP frame (index = robot).
+  struct ToolCapsule {
+    Vector3d p0_Tcp, p1_Tcp;
+    double radius = 0.0;
+  };
+  std::vector<ToolCapsule> tool_[3];
+  // How far the placing tools reach along the thread axis of bar i (planner: thread_extra_m).
+  std::vector<double> thread_extra_;
   Eigen::Vector2d cage_centre_xy_ = Eigen::Vector2d::Zero();
   double table_top_z_ = 0.0;
   double support_top_z_ = -1e9;
@@ -265,7 +286,7 @@ void Sequencer::Setup() {
       hi = hi.cwiseMax(pc.head<2>());
     }
     // Mean height and centre weighted by length (samples are denser on bends).
-    const geometry::SampledCurve c = r.SampledCenterline_Rebar();
+    own_curves_.push_back(r.SampledCenterline_Rebar());
     double wsum = 0.0;
     Vector3d csum = Vector3d::Zero();
     for (std::size_t k = 0; k + 1 < g.points_Cell.size(); ++k) {
@@ -309,10 +330,19 @@ void Sequencer::Setup() {
     const RigidTransform X_CellSupport = X_CellCage * s.X_CageSupport;
     support_top_z_ = std::max(support_top_z_, X_CellSupport.translation().z() + 0.5 * s.size_m.z());
   }
+  // The cage lies on the table (on spacers) only when its lowest bar is about a spacer above
+  // the table top; a cage raised on a jig of its own has no bar on the table.
+  const bool on_table =
+      global_low - table_top_z_ <= cell_.description().table.spacer_height_m + p_.table_spacer_play_m;
   for (BarGeo& g : bars_) {
-    if (g.low_z <= global_low + p_.rest_tolerance_m) {
+    if (on_table && g.low_z <= global_low + p_.rest_tolerance_m) {
       g.rests = true;
       g.rests_on = "table";
+      continue;
+    }
+    if (const std::string held = HeldByJig(g); !held.empty()) {
+      g.rests = true;
+      g.rests_on = held;
       continue;
     }
     for (const model::Support& s : cage_.supports) {
@@ -343,6 +373,137 @@ void Sequencer::Setup() {
     grip_notes_.push_back(std::move(gc.notes));
     crossing_s_.push_back(std::move(s));
   }
+  // The placing robots' tools (their grippers are rigid with the bar while it is extracted).
+  for (int r : {0, 2}) {
+    if (r >= static_cast<int>(cell_.description().robots.size())) continue;
+    const kin::ToolDescription& tool = cell_.robot(r).tool;
+    const RigidTransform X_TcpTool0 = tool.X_Tool0Tcp.inverse();
+    auto in_tcp = [&](kin::Frame f, const Vector3d& p) -> Vector3d {
+      return f == kin::Frame::kTcp ? p : Vector3d(X_TcpTool0 * p);
+    };
+    for (const kin::Capsule& c : tool.capsules) {
+      tool_[r].push_back({in_tcp(c.frame, c.p0), in_tcp(c.frame, c.p1), c.radius_m});
+    }
+    for (const kin::Box& b : tool.boxes) {
+      const RigidTransform X_TcpBox = b.frame == kin::Frame::kTcp ? b.X_FrameBox : X_TcpTool0 * b.X_FrameBox;
+      int k = 0;
+      for (int a = 1; a < 3; ++a) {
+        if (b.size_m[a] > b.size_m[k]) k = a;
+      }
+      double r2 = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        if (a != k) r2 += 0.25 * b.size_m[a] * b.size_m[a];
+      }
+      const Vector3d half = 0.5 * b.size_m[k] * X_TcpBox.rotation().col(k);
+      tool_[r].push_back({X_TcpBox.translation() - half, X_TcpBox.translation() + half, std::sqrt(r2)});
+    }
+  }
+  // As the one-bar planner (bar_planner.cc): closed links and hoops, slid off along their
+  // normal, are threaded on by the farthest reach of a placing tool along that axis before the
+  // lift counts.
+  thread_extra_.assign(bars_.size(), 0.0);
+  for (std::size_t i = 0; i < bars_.size(); ++i) {
+    const model::ShapeKind shape = bars_[i].bar->shape;
+    if (shape != model::ShapeKind::kClosedLink && shape != model::ShapeKind::kHoop) continue;
+    if (bars_[i].thread_axis_Bar.norm() < 1e-9) continue;
+    double extra = 0.0;
+    for (const model::GripPoint& gp : grips_[i]) {
+      if (gp.robot < 0 || gp.robot > 2) continue;
+      const Vector3d a = (gp.X_RebarGrip.rotation().transpose() * bars_[i].thread_axis_Bar).normalized();
+      const kin::ToolDescription& tool = cell_.robot(gp.robot).tool;
+      const RigidTransform X_TcpTool0 = tool.X_Tool0Tcp.inverse();
+      for (const kin::Capsule& c : tool.capsules) {
+        for (const Vector3d& p : {c.p0, c.p1}) {
+          const Vector3d q = c.frame == kin::Frame::kTcp ? p : Vector3d(X_TcpTool0 * p);
+          extra = std::max(extra, std::abs(q.dot(a)) + c.radius_m);
+        }
+      }
+      for (const kin::Box& b : tool.boxes) {
+        const RigidTransform X_TcpBox = b.frame == kin::Frame::kTcp ? b.X_FrameBox : X_TcpTool0 * b.X_FrameBox;
+        double half = 0.0;
+        for (int k = 0; k < 3; ++k) half += 0.5 * b.size_m[k] * std::abs(X_TcpBox.rotation().col(k).dot(a));
+        extra = std::max(extra, std::abs(X_TcpBox.translation().dot(a)) + half);
+      }
+    }
+    thread_extra_[i] = extra;
+  }
+}
+
+std::string Sequencer::HeldByJig(const BarGeo& g) const {
+  const model::Rebar& r = *g.bar;
+  if (r.shape != model::ShapeKind::kStraight || g.points_Cell.size() < 2) return "";
+  const Vector3d a = g.points_Cell.front(), b = g.points_Cell.back();
+  if ((b - a).norm() < 1e-6) return "";
+  std::string names;
+  for (const auto& [end, u] : {std::pair<Vector3d, Vector3d>{b, (b - a).normalized()},
+                               std::pair<Vector3d, Vector3d>{a, (a - b).normalized()}}) {
+    std::string found;
+    for (const model::Support& s : cage_.supports) {
+      const RigidTransform X_CellSupport = world_.X_CellCage() * s.X_CageSupport;
+      const Eigen::Matrix3d& R = X_CellSupport.rotation();
+      const Vector3d c = X_CellSupport.translation();
+      const Vector3d h = 0.5 * s.size_m;
+      // The support's extent along u (from the bar end) and across it (horizontally) and its top.
+      double along_lo = 1e9, along_hi = -1e9, top = -1e9;
+      for (int sx : {-1, 1}) {
+        for (int sy : {-1, 1}) {
+          for (int sz : {-1, 1}) {
+            const Vector3d corner = c + R * Vector3d(sx * h.x(), sy * h.y(), sz * h.z());
+            const double t = (corner - end).dot(u);
+            along_lo = std::min(along_lo, t);
+            along_hi = std::max(along_hi, t);
+            top = std::max(top, corner.z());
+          }
+        }
+      }
+      if (along_lo < -1e-9 || along_lo > p_.holder_reach_m) continue;  // not just beyond the end
+      if (top >= g.low_z) continue;                                     // not below the bar
+      // The bar's axis, carried on beyond its end, passes over the support's footprint.
+      const Vector3d over = end + (0.5 * (along_lo + along_hi)) * u;
+      const Vector3d q = X_CellSupport.inverse() * Vector3d(over.x(), over.y(), c.z());
+      if (std::abs(q.x()) > h.x() + 1e-9 || std::abs(q.y()) > h.y() + 1e-9) continue;
+      found = s.name;
+      break;
+    }
+    if (found.empty()) return "";
+    names += (names.empty() ? "" : ", ") + found;
+  }
+  return "jig holders at " + names;
+}
+
+std::pair<double, int> Sequencer::GripperClearance(int i, const RigidTransform& X_CellBar,
+                                                   const col::BarMask& mask) const {
+  double best = 1e9;
+  int who = -1;
+  for (const model::GripPoint& gp : grips_[static_cast<std::size_t>(i)]) {
+    if (gp.robot < 0 || gp.robot > 2) continue;
+    const RigidTransform X_CellTcp = X_CellBar * gp.X_RebarGrip;
+    for (const ToolCapsule& tc : tool_[gp.robot]) {
+      const Vector3d p0 = X_CellTcp * tc.p0_Tcp, p1 = X_CellTcp * tc.p1_Tcp;
+      Eigen::AlignedBox3d box;
+      box.extend(p0);
+      box.extend(p1);
+      box.min().array() -= tc.radius + 0.02;
+      box.max().array() += tc.radius + 0.02;
+      for (std::size_t k = 0; k < bars_.size(); ++k) {
+        const BarGeo& o = bars_[k];
+        if (static_cast<int>(k) == i || o.world < 0 || !mask.test(o.world) || !box.intersects(o.box)) continue;
+        if (o.bar->shape != model::ShapeKind::kClosedLink && o.bar->shape != model::ShapeKind::kHoop &&
+            o.bar->shape != model::ShapeKind::kHelix) {
+          continue;  // closed bars only (sequencer.h, GripperClearance)
+        }
+        for (std::size_t m = 0; m + 1 < o.points_Cell.size(); ++m) {
+          const double d = geometry::SegmentSegmentDistance(p0, p1, o.points_Cell[m], o.points_Cell[m + 1]) -
+                           tc.radius - o.radius;
+          if (d < best) {
+            best = d;
+            who = static_cast<int>(k);
+          }
+        }
+      }
+    }
+  }
+  return {best, who};
 }
 
 bool Sequencer::HelixCheck() {
@@ -386,7 +547,13 @@ Extraction Sequencer::Extract(int i, const std::vector<char>& present) {
   rt.cage_top_z_m = top;
   rt.cage_center_xy_m = cage_centre_xy_;
   rt.thread_axis_Bar = g.thread_axis_Bar;
+  rt.thread_extra_m = thread_extra_[static_cast<std::size_t>(i)];
   const RebarId id = g.bar->id;
+  // The grippers are rigid with the bar: a way out that takes them through a bar in place is
+  // no way out (a straight bar threaded along its axis through closed stirrups: its grippers
+  // would pass the stirrups). Contacts they have at the placed pose already do not count
+  // unless they get deeper (the place configuration is checked with the robots later).
+  const double grip_clearance0 = GripperClearance(i, rt.X_CellBar_placed, mask).first;
   planning::RebarPathScene scene;
   scene.neighbours = [&](const RigidTransform& X, double cutoff) {
     std::vector<planning::NeighbourDistance> nd;
@@ -402,7 +569,15 @@ Extraction Sequencer::Extract(int i, const std::vector<char>& present) {
   };
   scene.collides = [&](const RigidTransform& X) -> std::optional<planning::NeighbourDistance> {
     const col::CollisionReport rep = col::CheckBarPose(world_, ctx_, id, X, mask);
-    if (rep.valid) return std::nullopt;
+    if (rep.valid) {
+      const auto [clear, who] = GripperClearance(i, X, mask);
+      if (clear >= 0.0 || clear >= grip_clearance0 - 1e-4 || who < 0) return std::nullopt;
+      planning::NeighbourDistance n;
+      n.bar = bars_[static_cast<std::size_t>(who)].bar->id;
+      n.name = "a gripper holding " + Label(i) + " vs " + Label(who);
+      n.distance_m = clear;
+      return n;
+    }
     planning::NeighbourDistance n;
     const col::CollisionPair& c = rep.collisions.front();
     const col::BodyRef& other = c.a.type == col::BodyRef::Type::kHeldBar ? c.b : c.a;
@@ -686,13 +861,48 @@ Vector3d Sequencer::ChooseApproach(const TieDraft& d, const std::vector<int>& po
     seg.min().array() -= p_.tie_tool_radius_m + 0.02;
     seg.max().array() += p_.tie_tool_radius_m + 0.02;
     for (std::size_t k = 0; k < bars_.size(); ++k) {
-      if (static_cast<int>(k) == d.a || static_cast<int>(k) == d.b) continue;
       if (pos[k] > pos_b) continue;  // not yet in place
       const BarGeo& g = bars_[k];
       if (!seg.intersects(g.box)) continue;
+      // The tie's own two bars count too, away from the crossing: the tool must not reach the
+      // crossing through the other side of the bar being tied (a stirrup's bottom leg tied
+      // from above, through its own top leg).
+      const bool own = static_cast<int>(k) == d.a || static_cast<int>(k) == d.b;
+      const double s_own = static_cast<int>(k) == d.b ? d.s_b : (c.bar_a == g.bar->id ? c.s_a_m : c.s_b_m);
+      const double skip = p_.tie_tool_radius_m + g.radius + 0.02;
+      const geometry::SampledCurve* curve = own ? &own_curves_[k] : nullptr;
       for (std::size_t m = 0; m + 1 < g.points_Cell.size(); ++m) {
-        const double dist = geometry::SegmentSegmentDistance(s0, s1, g.points_Cell[m], g.points_Cell[m + 1]);
-        clearance = std::min(clearance, dist - g.radius - p_.tie_tool_radius_m);
+        const Vector3d& pa = g.points_Cell[m];
+        const Vector3d& pb = g.points_Cell[m + 1];
+        if (!own) {
+          clearance = std::min(clearance, geometry::SegmentSegmentDistance(s0, s1, pa, pb) - g.radius - p_.tie_tool_radius_m);
+          continue;
+        }
+        // The parts of this sample segment farther than `skip` along the bar from the crossing
+        // (a straight bar is one segment: its part at the crossing is the bar passing by).
+        const double sa = curve->s[m], sb = curve->s[m + 1];
+        if (sb - sa < 1e-12) continue;
+        auto at = [&](double sv) { return Vector3d(pa + ((sv - sa) / (sb - sa)) * (pb - pa)); };
+        for (const auto& [lo, hi] : {std::pair<double, double>{sa, std::min(sb, s_own - skip)},
+                                     std::pair<double, double>{std::max(sa, s_own + skip), sb}}) {
+          if (hi <= lo) continue;
+          // Hooks and bends of the tie's own bars right at the crossing are what the tool's
+          // nose ties (the collision model allows that contact), not something in its way.
+          const Vector3d q0 = at(lo), q1 = at(hi);
+          if (geometry::SegmentSegmentDistance(p, p, q0, q1) < skip) continue;
+          clearance = std::min(clearance, geometry::SegmentSegmentDistance(s0, s1, at(lo), at(hi)) - g.radius -
+                                              p_.tie_tool_radius_m);
+        }
+      }
+    }
+    // The cage's supports (a jig's posts) standing in the cell.
+    for (const model::Support& sup : cage_.supports) {
+      const RigidTransform X_SupportCell = (world_.X_CellCage() * sup.X_CageSupport).inverse();
+      const Vector3d h = 0.5 * sup.size_m;
+      for (int m = 0; m <= 35; ++m) {
+        const Vector3d q = X_SupportCell * (s0 + (m / 35.0) * (s1 - s0));
+        const Vector3d out_of_box = (q.cwiseAbs() - h).cwiseMax(0.0);
+        clearance = std::min(clearance, out_of_box.norm() - p_.tie_tool_radius_m);
       }
     }
     // Open first; then from above (z down); then from outside (z towards the cage centre).

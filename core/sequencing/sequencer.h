@@ -45,8 +45,19 @@ struct SequencerParams {
   planning::RebarPathParams rebar_path;
   int min_ties_per_bar = 2;
   // A bar rests on the table when its lowest surface point is within this of the lowest bar
-  // surface point of the cage, and on a support when within this of the support's top face.
+  // surface point of the cage and the cage lies on the table (below), and on a support when
+  // within this of the support's top face.
   double rest_tolerance_m = 0.003;
+  // The cage lies on the table (on spacers) when its lowest bar surface is at most the cell's
+  // spacer height plus this above the table top. A cage raised on supports of its own (a beam
+  // on a jig) does not: none of its bars rests on the table.
+  double table_spacer_play_m = 0.01;
+  // Jig holders: a straight bar is held at both ends (and rests, needing no ties) when beyond
+  // each of its ends, within this distance along its axis, stands a support whose footprint
+  // across the bar contains the bar's axis and whose top lies below the bar: the posts of a
+  // beam jig, whose holders keep the longitudinal bars in place until the stirrups are tied
+  // (the holders themselves are not collision bodies: they open for a stirrup sliding past).
+  double holder_reach_m = 0.10;
   // Depth-first search budget: bars put back after a dead end, and extraction oracle calls.
   int max_backtracks = 5000;
   int max_oracle_calls_per_bar = 200;

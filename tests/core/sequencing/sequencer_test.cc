@@ -113,8 +113,32 @@ TEST_P(GeneratedSequenceTest, EveryBarIsOrderedGrippedAndTied) {
   EXPECT_EQ(r.stats.oracle_calls - r.stats.extraction_failures, static_cast<int>(scene.cage.bars.size()) + r.stats.backtracks);
 }
 
-INSTANTIATE_TEST_SUITE_P(ReferenceCages, GeneratedSequenceTest,
-                         ::testing::Values("rc1", "rc2", "rc3", "rc4", "rc5", "rc6"));
+// rc1 on its jig: generated_plan_test.cc (beam-jig cell). rc1 on the table, rc2 and rc3 (hoops)
+// have no order a cell with two rigid grippers can build: their straight bars would have to be
+// threaded through closed links or hoops (below).
+INSTANTIATE_TEST_SUITE_P(ReferenceCages, GeneratedSequenceTest, ::testing::Values("rc4", "rc5", "rc6"));
+
+// rc1 lying on the table: the stirrups rest on it, the longitudinal bars rest on nothing (no
+// jig holds them), so they go in after the stirrups, threaded through them, which their grippers
+// cannot do. The search says so and names a bar that cannot leave (small budgets: the answer
+// does not change with more).
+TEST(SequencerTest, Rc1OnTheTableHasNoOrderItsGrippersCanBuild) {
+  const planning::PlanningScene& scene = Scene("rc1");
+  SequencerParams params;
+  params.check_reachability = false;
+  params.max_backtracks = 20;
+  params.max_oracle_calls_per_bar = 5;
+  const SequenceResult r = GenerateSequence(scene, params);
+  EXPECT_FALSE(r.ok());
+  EXPECT_TRUE(r.sequence.installation_order.empty());
+  bool budget = false, named = false;
+  for (const Infeasibility& f : r.infeasible) {
+    budget = budget || f.kind == InfeasibilityKind::kBudgetExhausted;
+    if (f.kind == InfeasibilityKind::kExtractionBlocked && f.bar) named = true;
+  }
+  EXPECT_TRUE(budget);
+  EXPECT_TRUE(named);
+}
 
 TEST(SequencerTest, SameSeedGivesTheSameSequenceAndAnotherPatternOtherTies) {
   const planning::PlanningScene& scene = Scene("rc4");
