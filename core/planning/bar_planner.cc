@@ -1213,10 +1213,11 @@ bool Planner::PlanTiePhase() {
     const Waypoint at_start = cur_;
     const std::vector<int> gripping_at_start = gripping_now_;
     const std::size_t decon_at_start = decon_.size();
-    if (!to_approach()) return false;
-    bool returned = true;
-    for (int r : pending) {
-      if (!ReturnAndRegrasp(r, false)) {
+    const bool direct_ok = to_approach();
+    if (!direct_ok && (plan_.status == PlanStatus::kCancelled || pending.empty())) return false;
+    bool returned = direct_ok;
+    for (std::size_t i = 0; direct_ok && i < pending.size(); ++i) {
+      if (!ReturnAndRegrasp(pending[i], false)) {
         returned = false;
         break;
       }
@@ -1228,8 +1229,14 @@ bool Planner::PlanTiePhase() {
       // and only then the tying robot goes on to the next tie. De-construction: from the next
       // tie to the waiting place, the robots return (the waiting robot keeping between the
       // outer two), then to this tie's approach.
+      // Also when the approach itself is out of reach with the released robots at home: next
+      // to an end of the cage the tie lies less than a gantry separation from a released
+      // robot's home x (rc6 B-3, B-37: "the goal configuration is not valid (it breaks a cell
+      // limit)"); once they are back on their grips the gantry order leaves room for it.
       if (plan_.status == PlanStatus::kCancelled || !p_.tie.wait_aside_for_returns) return false;
       const std::string direct = plan_.message;
+      const std::optional<model::TieId> direct_tie = plan_.failed_tie;
+      plan_.failed_tie.reset();
       decon_.resize(decon_at_start);
       cur_ = at_start;
       gripping_now_ = gripping_at_start;
@@ -1241,6 +1248,7 @@ bool Planner::PlanTiePhase() {
         if (why == "cancelled") return Fail(PlanStatus::kCancelled, why);
         plan_.message = direct + "; nor with robot 2 waiting aside: it cannot get there from tie #" +
                         std::to_string(from_tie ? from_tie->value() : 0) + ": " + why;
+        plan_.failed_tie = direct_tie;
         return false;
       }
       Add(DeconstructionKind::kUntie, motion, std::move(*aside), scene, kTyingRobot, from_tie,
@@ -1249,6 +1257,7 @@ bool Planner::PlanTiePhase() {
         if (!ReturnAndRegrasp(r, /*middle_follows=*/true)) {
           if (plan_.status != PlanStatus::kCancelled) {
             plan_.message = direct + "; nor with robot 2 waiting aside: " + plan_.message;
+            plan_.failed_tie = direct_tie;
           }
           return false;
         }

@@ -56,5 +56,27 @@ TEST(Rc6BarsTest, TopBarA23LetsRobot1LeaveWhileTheTyingRobotWaitsAside) {
   EXPECT_TRUE(waited);
 }
 
+// rc6 B-3 and B-37, bottom bars along y next to the two ends of the cage: a placing robot let go
+// before a tie (build order) and is at home, and the tie before it lies less than a gantry
+// separation from that robot's home x, so the tying robot's approach broke the gantry order
+// ("robot 2 cannot reach the approach of tie #37: the goal configuration is not valid (it breaks
+// a cell limit)"). With the tying robot aside while the robot comes back, both plan and verify.
+TEST(Rc6BarsTest, EndBarsB3AndB37ReachTheirTieOnceTheReleasedRobotIsBack) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  collision::QueryContext ctx(*scene.world);
+  PlannerParams direct_only;
+  direct_only.tie.wait_aside_for_returns = false;
+  for (const char* mark : {"B-3", "B-37"}) {
+    const BarPlan before = PlanBar(scene, mark, direct_only, ctx);
+    ASSERT_FALSE(before.ok()) << mark;
+    EXPECT_NE(before.message.find("it breaks a cell limit"), std::string::npos) << before.message;
+    const BarPlan plan = PlanBar(scene, mark, PlannerParams{}, ctx);
+    ASSERT_TRUE(plan.ok()) << mark << ": " << plan.message;
+    EXPECT_FALSE(plan.failed_tie.has_value()) << mark;
+    const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+    EXPECT_TRUE(v.ok) << mark << ": " << DescribeVerdict(v);
+  }
+}
+
 }  // namespace
 }  // namespace rebarcell::planning
