@@ -55,7 +55,9 @@ class CliPlanTest : public CliTest {
 };
 
 TEST_F(CliPlanTest, PlansWritesAPlanFileThatTheVerifierAccepts) {
-  WritePartOfRc6({"B-52"}, "one");
+  // A-1, a bottom bar of rc6, lies on the table (a top bar alone would float: the sequencer
+  // finds nothing it rests on).
+  WritePartOfRc6({"A-1"}, "one");
   const CliRun plan = Rebarcell("plan one.json --threads 2 -o plan.json --report report.json");
   ASSERT_EQ(plan.exit_code, 0) << plan.out << plan.err;
   EXPECT_NE(plan.out.find("1 of 1 bars planned and verified"), std::string::npos) << plan.out;
@@ -83,7 +85,9 @@ TEST_F(CliPlanTest, PlansWritesAPlanFileThatTheVerifierAccepts) {
 }
 
 TEST_F(CliPlanTest, ACageWithoutOrderIsSequencedFirstAndBadUsageIsAClearError) {
-  WritePartOfRc6({"B-52"}, "one");
+  // A-1, a bottom bar of rc6, lies on the table (a top bar alone would float: the sequencer
+  // finds nothing it rests on).
+  WritePartOfRc6({"A-1"}, "one");
   Json c = Json::parse(ReadFile(dir_ / "one.json"));
   c.erase("supplementary");
   std::ofstream(dir_ / "bare.json", std::ios::binary) << c.dump();

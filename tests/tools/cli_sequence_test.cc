@@ -35,10 +35,18 @@ TEST_F(CliSequenceTest, WritesACageWithAGeneratedSequenceAndReportsIt) {
   EXPECT_NE(again.out.find("checked sequence: 98 bars"), std::string::npos) << again.out;
 }
 
+// rc1 on its beam jig (rc1 on the table has no order two grippers can build: its bars would
+// have to be threaded through the closed stirrups): every one of its 189 crossings is tied
+// with the pattern "all", fewer with the default pattern.
 TEST_F(CliSequenceTest, TiePatternChangesTheTies) {
-  const CliRun all = Rebarcell("sequence rc1 --no-reach --tie-pattern all");
+  ASSERT_EQ(Rebarcell("cage generate rc1 --variant jig -o jig.json").exit_code, 0);
+  const CliRun all = Rebarcell("sequence jig.json --regenerate --no-reach --tie-pattern all");
   ASSERT_EQ(all.exit_code, 0) << all.out << all.err;
-  EXPECT_NE(all.out.find("189 ties"), std::string::npos) << all.out;
+  EXPECT_NE(all.out.find("generated sequence: 30 bars, 189 ties"), std::string::npos) << all.out;
+  const CliRun dflt = Rebarcell("sequence jig.json --regenerate --no-reach");
+  ASSERT_EQ(dflt.exit_code, 0) << dflt.out << dflt.err;
+  EXPECT_EQ(dflt.out.find("189 ties"), std::string::npos) << dflt.out;
+  EXPECT_NE(dflt.out.find("generated sequence: 30 bars"), std::string::npos) << dflt.out;
   const CliRun bad = Rebarcell("sequence rc1 --tie-pattern sometimes");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("tie pattern 'sometimes'"), std::string::npos) << bad.err;
