@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/formats/cage_plan_document.h"
 #include "core/formats/cell_json.h"
 #include "core/formats/plan_json.h"
 #include "core/model/reference_cages.h"
@@ -41,15 +42,13 @@ struct Totals {
   TieTimeBreakdown at_default, at_full;
 };
 
-void AddBar(const kinematics::CellModel& cell, const std::vector<planning::Segment>& segments,
+void AddBar(const kinematics::CellModel& cell, const planning::BarPlan& plan,
             const planning::TimedBarPlan& timed, const planning::TimingParams& timing, Totals& t) {
-  t.at_default.Add(planning::BreakDownTieTime(cell.joint_limits(), segments, timed, timing));
+  t.at_default.Add(planning::BreakDownTieTime(cell.joint_limits(), plan.segments, timed, timing));
   planning::TimingParams full = timing;
   full.speed_override = 1.0;
-  planning::BarPlan plan;
-  plan.segments = segments;
   const planning::TimedBarPlan re = planning::TimeParameterize(cell, plan, full);
-  t.at_full.Add(planning::BreakDownTieTime(cell.joint_limits(), segments, re, full));
+  t.at_full.Add(planning::BreakDownTieTime(cell.joint_limits(), plan.segments, re, full));
 }
 
 int FromPlanFile(const std::string& plan_path, const std::string& cell_path) {
@@ -71,29 +70,19 @@ int FromPlanFile(const std::string& plan_path, const std::string& cell_path) {
   for (const formats::PlanJsonBar& bar : read.document->bars) {
     if (bar.status != planning::PlanStatus::kSuccess || bar.segments.empty()) continue;
     ++bars;
-    std::vector<planning::Segment> segments;
+    const planning::BarPlan plan = formats::BarPlanFromDocument(bar);
     planning::TimedBarPlan timed;
     for (const formats::PlanJsonSegment& js : bar.segments) {
-      planning::Segment s;
-      s.kind = js.kind;
-      s.motion = js.motion;
-      s.tie = js.tie;
-      s.robot = js.robot;
-      s.tie_contact = js.tie_contact;
       planning::TimedSegment ts;
-      for (const formats::PlanJsonWaypoint& w : js.waypoints) {
-        s.waypoints.push_back({w.q, {}});
-        ts.t_s.push_back(w.t_s);
-      }
+      for (const formats::PlanJsonWaypoint& w : js.waypoints) ts.t_s.push_back(w.t_s);
       ts.dwell_waypoint = js.dwell_waypoint;
       ts.dwell_s = js.dwell_s;
       ts.start_s = ts.t_s.empty() ? 0.0 : ts.t_s.front();
       ts.end_s = ts.t_s.empty() ? 0.0 : ts.t_s.back();
       if (ts.dwell_waypoint && *ts.dwell_waypoint + 1 == static_cast<int>(ts.t_s.size())) ts.end_s += ts.dwell_s;
-      segments.push_back(std::move(s));
       timed.segments.push_back(std::move(ts));
     }
-    AddBar(cell, segments, timed, read.document->timing, t);
+    AddBar(cell, plan, timed, read.document->timing, t);
   }
   std::printf("%s: %d planned bars\n", plan_path.c_str(), bars);
   Print("at the plan's timing (speed override as planned):", t.at_default);
@@ -112,7 +101,7 @@ int PlanMini() {
   Totals t;
   for (const planning::BarResult& b : plan.bars) {
     if (!b.planned() || !b.timed) continue;
-    AddBar(*cell, b.plan.segments, *b.timed, params.timing, t);
+    AddBar(*cell, b.plan, *b.timed, params.timing, t);
   }
   std::printf("mini (seed 1, every bar): %lld of %lld bars planned and verified\n",
               static_cast<long long>(plan.report.bars_planned),

@@ -5,6 +5,7 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -113,6 +114,19 @@ class Planner {
   StepAdjust MiddleFollows() const {
     return [this](CellQ& q) { q = Idle(q); };
   }
+
+  // `from` joined to each of `targets` in turn by joint interpolation (its steps through
+  // `adjust` when given, every step checked by `check`); nullopt, with the failed leg's detail
+  // in `why` (when not null), when a leg fails.
+  std::optional<std::vector<Waypoint>> JointPath(const Waypoint& from, const std::vector<CellQ>& targets,
+                                                 const EdgeCheck& check, const StepAdjust& adjust,
+                                                 std::string* why = nullptr);
+  // The motion check of a search in one robot's joint space: `lift` makes a cell state of the
+  // robot's joints; an edge is valid when its lifted end keeps the cell's limits and the motion
+  // between its lifted ends is collision-free against `query` (steps counted). `query` must
+  // outlive the function.
+  MotionValidFn RobotMotionValid(const col::StateQuery& query,
+                                 std::function<CellQ(const Eigen::VectorXd&)> lift);
 
   // A free-space move of robot `robot` (others fixed, or the middle robot following) from `from`
   // to q_goal: joint interpolation when it is valid, else RRT-Connect + shortcut, densified.
@@ -741,20 +755,12 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     vias.push_back({up, across});
     vias.push_back({up, goal_high});
     vias.push_back({up, across, across_arm});
-    for (const auto& via : vias) {
-      std::vector<Waypoint> dense{from};
-      bool ok = true;
-      for (std::size_t i = 0; i <= via.size() && ok; ++i) {
-        CellQ target = i < via.size() ? via[i] : q_goal;
-        if (adjust) adjust(target);
-        InterpolationResult leg = InterpolateJoint(cell_, dense.back(), target, p_.interpolation, check, adjust);
-        if (!leg.ok()) {
-          ok = false;
-          break;
-        }
-        dense.insert(dense.end(), leg.waypoints.begin() + 1, leg.waypoints.end());
+    for (std::vector<CellQ> targets : vias) {
+      targets.push_back(q_goal);
+      if (adjust) {
+        for (CellQ& t : targets) adjust(t);
       }
-      if (ok) {
+      if (auto dense = JointPath(from, targets, check, adjust)) {
         *motion = MotionKind::kFreeSpace;
         return dense;
       }
@@ -793,7 +799,7 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     upper[8] = std::max(a, b);
   }
   const CellQ base = from.q;
-  auto lift = [&](const Eigen::VectorXd& x) {
+  const std::function<CellQ(const Eigen::VectorXd&)> lift = [&base, &adjust, o](const Eigen::VectorXd& x) {
     CellQ q = base;
     q.segment<kRobotDof>(o) = x;
     if (adjust) adjust(q);
@@ -807,14 +813,7 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
     ++stats_.collision_checks;
     return col::IsStateValid(world_, ctx_, Eigen::VectorXd(q), query);
   };
-  const MotionValidFn motion_valid = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-    const CellQ qb = lift(b);
-    if (!cell_.IsValidState(qb)) return false;
-    const col::MotionCheck mc =
-        col::CheckMotion(world_, ctx_, Eigen::VectorXd(lift(a)), Eigen::VectorXd(qb), query);
-    stats_.collision_checks += mc.num_steps + 1;
-    return mc.valid;
-  };
+  const MotionValidFn motion_valid = RobotMotionValid(query, lift);
   // The RRT and its shortcutting draw from a generator of their own, keyed by one draw of the
   // bar's: however many samples a solve takes, the phases after it see the same random stream
   // (tuning the RRT does not reshuffle the transport search's samples).
@@ -833,16 +832,13 @@ std::optional<std::vector<Waypoint>> Planner::FreeMove(const Waypoint& from, con
   }
   const std::vector<Eigen::VectorXd> sparse =
       ShortcutPath(rrt.path, motion_valid, uniform, rrt_params.shortcut_attempts);
-  std::vector<Waypoint> dense{from};
-  for (std::size_t i = 1; i < sparse.size(); ++i) {
-    CellQ goal = i + 1 == sparse.size() ? q_goal : lift(sparse[i]);
-    InterpolationResult seg =
-        InterpolateJoint(cell_, dense.back(), goal, p_.interpolation, check, adjust);
-    if (!seg.ok()) {
-      *why = std::string("densified RRT edge failed its re-check: ") + seg.detail;
-      return std::nullopt;
-    }
-    dense.insert(dense.end(), seg.waypoints.begin() + 1, seg.waypoints.end());
+  std::vector<CellQ> targets;
+  for (std::size_t i = 1; i < sparse.size(); ++i) targets.push_back(i + 1 == sparse.size() ? q_goal : lift(sparse[i]));
+  std::string detail;
+  auto dense = JointPath(from, targets, check, adjust, &detail);
+  if (!dense) {
+    *why = "densified RRT edge failed its re-check: " + detail;
+    return std::nullopt;
   }
   *motion = MotionKind::kFreeSpace;
   return dense;
@@ -911,20 +907,13 @@ std::vector<Waypoint> Planner::SmoothTyingPath(std::vector<Waypoint> dense, cons
   }
   if (sparse.size() < 3) return dense;
   const CellQ base = dense.front().q;
-  auto lift = [&](const Eigen::VectorXd& x) {
+  const std::function<CellQ(const Eigen::VectorXd&)> lift = [&base, o](const Eigen::VectorXd& x) {
     CellQ q = base;
     q.segment<kRobotDof>(o) = x;
     return q;
   };
   const col::StateQuery query = Query(scene, dense.front().X_CellBar);
-  const MotionValidFn motion_valid = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-    const CellQ qb = lift(b);
-    if (!cell_.IsValidState(qb)) return false;
-    const col::MotionCheck mc =
-        col::CheckMotion(world_, ctx_, Eigen::VectorXd(lift(a)), Eigen::VectorXd(qb), query);
-    stats_.collision_checks += mc.num_steps + 1;
-    return mc.valid;
-  };
+  const MotionValidFn motion_valid = RobotMotionValid(query, lift);
   Eigen::VectorXd inv_speed(kRobotDof);
   for (int j = 0; j < kRobotDof; ++j) inv_speed[j] = 1.0 / cell_.joint_limits()[static_cast<std::size_t>(o + j)].max_speed;
   geometry::RandomGenerator srng = geometry::RandomGenerator::FromKey(Rng().NextU64());
@@ -932,15 +921,37 @@ std::vector<Waypoint> Planner::SmoothTyingPath(std::vector<Waypoint> dense, cons
   const std::vector<Eigen::VectorXd> cut =
       ShortcutPathPartial(sparse, motion_valid, uniform, p_.tie.smooth_attempts, inv_speed);
   // Densified again, every step checked at the collision resolution.
-  const EdgeCheck check = MakeCheck(scene);
-  std::vector<Waypoint> out{dense.front()};
-  for (std::size_t i = 1; i < cut.size(); ++i) {
-    const CellQ goal = i + 1 == cut.size() ? dense.back().q : lift(cut[i]);
-    InterpolationResult seg = InterpolateJoint(cell_, out.back(), goal, p_.interpolation, check);
-    if (!seg.ok()) return dense;
-    out.insert(out.end(), seg.waypoints.begin() + 1, seg.waypoints.end());
+  std::vector<CellQ> targets;
+  for (std::size_t i = 1; i < cut.size(); ++i) targets.push_back(i + 1 == cut.size() ? dense.back().q : lift(cut[i]));
+  auto out = JointPath(dense.front(), targets, MakeCheck(scene), StepAdjust{});
+  return out ? std::move(*out) : dense;
+}
+
+std::optional<std::vector<Waypoint>> Planner::JointPath(const Waypoint& from, const std::vector<CellQ>& targets,
+                                                        const EdgeCheck& check, const StepAdjust& adjust,
+                                                        std::string* why) {
+  std::vector<Waypoint> dense{from};
+  for (const CellQ& target : targets) {
+    InterpolationResult leg = InterpolateJoint(cell_, dense.back(), target, p_.interpolation, check, adjust);
+    if (!leg.ok()) {
+      if (why != nullptr) *why = leg.detail;
+      return std::nullopt;
+    }
+    dense.insert(dense.end(), leg.waypoints.begin() + 1, leg.waypoints.end());
   }
-  return out;
+  return dense;
+}
+
+MotionValidFn Planner::RobotMotionValid(const col::StateQuery& query,
+                                        std::function<CellQ(const Eigen::VectorXd&)> lift) {
+  return [this, &query, lift = std::move(lift)](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const CellQ qb = lift(b);
+    if (!cell_.IsValidState(qb)) return false;
+    const col::MotionCheck mc =
+        col::CheckMotion(world_, ctx_, Eigen::VectorXd(lift(a)), Eigen::VectorXd(qb), query);
+    stats_.collision_checks += mc.num_steps + 1;
+    return mc.valid;
+  };
 }
 
 double Planner::TyingMoveEstimate(const CellQ& a, const CellQ& b) const {

@@ -200,6 +200,9 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
     std::size_t next = 0;               // members before it are done
     std::vector<std::size_t> sources;   // members planned (on their own or by reuse)
     std::size_t chunk = 1;              // members offset in the next round (doubles)
+    int rounds = 0;                     // rounds queued so far
+    std::size_t in_flight = 0;          // tasks of the current round not finished yet
+    std::vector<std::size_t> finished;  // bars of the current round that finished
   };
   std::vector<TwinClass> classes;
   std::vector<std::size_t> class_of(n);
@@ -232,7 +235,6 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
   // sources (kSourcesPerTwin); a class without one plans its next members on their own (the
   // first round: its representative; later rounds: the next kSourceTriesPerWave). Every member
   // that plans becomes a source of its class.
-  std::vector<int> round_of(classes.size(), 0);
   auto next_round = [&](std::size_t ci) {
     TwinClass& c = classes[ci];
     std::vector<Task> round;
@@ -249,12 +251,12 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
       }
       c.chunk *= 2;
     } else {
-      const std::size_t batch = round_of[ci] == 0 ? 1 : kSourceTriesPerWave;
+      const std::size_t batch = c.rounds == 0 ? 1 : kSourceTriesPerWave;
       for (std::size_t k = 0; k < batch && c.next < c.members.size(); ++k, ++c.next) {
         round.push_back({c.members[c.next], {}});
       }
     }
-    ++round_of[ci];
+    ++c.rounds;
     return round;
   };
 
@@ -265,9 +267,7 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
   std::mutex mu;
   std::condition_variable cv;
   std::vector<Task> ready;
-  std::vector<std::size_t> in_flight(classes.size(), 0);  // tasks of the class's current round
-  std::vector<std::vector<std::size_t>> round_done(classes.size());  // its finished bars
-  std::size_t outstanding = 0;                            // tasks queued or running
+  std::size_t outstanding = 0;  // tasks queued or running
   std::size_t done = 0;
   auto by_priority = [](const Task& a, const Task& b) {
     return a.sources.empty() != b.sources.empty() ? a.sources.empty() : a.bar < b.bar;
@@ -275,7 +275,7 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
   // Queues class ci's next round (mu held); a class with nothing left adds nothing.
   auto queue_round = [&](std::size_t ci) {
     std::vector<Task> round = next_round(ci);
-    in_flight[ci] = round.size();
+    classes[ci].in_flight = round.size();
     outstanding += round.size();
     for (Task& t : round) ready.push_back(std::move(t));
     std::sort(ready.begin(), ready.end(), by_priority);
@@ -306,16 +306,17 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
       ++done;
       if (progress) progress(done, n, out.bars[i]);
       const std::size_t ci = class_of[i];
-      round_done[ci].push_back(i);
+      TwinClass& c = classes[ci];
+      c.finished.push_back(i);
       --outstanding;
-      if (--in_flight[ci] == 0) {
+      if (--c.in_flight == 0) {
         // The round is complete: its planned bars become sources (in installation order, so
         // that the class's state does not depend on which task finished first), then the next.
-        std::sort(round_done[ci].begin(), round_done[ci].end());
-        for (std::size_t b : round_done[ci]) {
-          if (out.bars[b].planned()) classes[ci].sources.push_back(b);
+        std::sort(c.finished.begin(), c.finished.end());
+        for (std::size_t b : c.finished) {
+          if (out.bars[b].planned()) c.sources.push_back(b);
         }
-        round_done[ci].clear();
+        c.finished.clear();
         if (!stop.stop_requested()) queue_round(ci);
       }
       cv.notify_all();

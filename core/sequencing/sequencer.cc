@@ -85,6 +85,17 @@ constexpr double kNearGripM = 0.10;  // a tie this close to a grip is made after
 
 RigidTransform TransZ(double d) { return RigidTransform(Vector3d(0, 0, d)); }
 
+// The box around the capsule of radius `r` on the segment p0-p1, grown by 2 cm more (the
+// broadphase of the tool checks against the bars' boxes).
+Eigen::AlignedBox3d CapsuleBox(const Vector3d& p0, const Vector3d& p1, double r) {
+  Eigen::AlignedBox3d box;
+  box.extend(p0);
+  box.extend(p1);
+  box.min().array() -= r + 0.02;
+  box.max().array() += r + 0.02;
+  return box;
+}
+
 // The polyline `points` with extra points so that consecutive points are at most `step` apart.
 std::vector<Vector3d> Densified(const std::vector<Vector3d>& points, double step) {
   std::vector<Vector3d> out;
@@ -480,11 +491,7 @@ std::pair<double, int> Sequencer::GripperClearance(int i, const RigidTransform& 
     const RigidTransform X_CellTcp = X_CellBar * gp.X_RebarGrip;
     for (const ToolCapsule& tc : tool_[gp.robot]) {
       const Vector3d p0 = X_CellTcp * tc.p0_Tcp, p1 = X_CellTcp * tc.p1_Tcp;
-      Eigen::AlignedBox3d box;
-      box.extend(p0);
-      box.extend(p1);
-      box.min().array() -= tc.radius + 0.02;
-      box.max().array() += tc.radius + 0.02;
+      const Eigen::AlignedBox3d box = CapsuleBox(p0, p1, tc.radius);
       for (std::size_t k = 0; k < bars_.size(); ++k) {
         const BarGeo& o = bars_[k];
         if (static_cast<int>(k) == i || o.world < 0 || !mask.test(o.world) || !box.intersects(o.box)) continue;
@@ -855,11 +862,7 @@ Vector3d Sequencer::ChooseApproach(const TieDraft& d, const std::vector<int>& po
     const Vector3d s0 = p - (ra + rb + 0.005) * z;
     const Vector3d s1 = p - p_.tie_tool_length_m * z;
     double clearance = std::min(s0.z(), s1.z()) - table_top_z_ - p_.tie_tool_radius_m;
-    Eigen::AlignedBox3d seg;
-    seg.extend(s0);
-    seg.extend(s1);
-    seg.min().array() -= p_.tie_tool_radius_m + 0.02;
-    seg.max().array() += p_.tie_tool_radius_m + 0.02;
+    const Eigen::AlignedBox3d seg = CapsuleBox(s0, s1, p_.tie_tool_radius_m);
     for (std::size_t k = 0; k < bars_.size(); ++k) {
       if (pos[k] > pos_b) continue;  // not yet in place
       const BarGeo& g = bars_[k];

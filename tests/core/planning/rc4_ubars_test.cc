@@ -97,11 +97,7 @@ TEST(Rc4UBarsTest, XFaceUBarsAreGrippedFromOutsideTheFace) {
 TEST(Rc4UBarsTest, VerifierHoldsAShortUBarOnOneTieWhileOneRobotStillGripsIt) {
   const PlanningScene& scene = ReferenceScene("rc4");
   collision::QueryContext ctx(*scene.world);
-  const model::Rebar& bar = BarLabelled(scene, "C-24");
-  const BarTaskResult task = MakeBarTask(scene.cage, bar.id);
-  ASSERT_TRUE(task.ok());
-  const BarPlan plan = PlanBarWithSeed(*scene.cell, *scene.world, ctx, scene.cage, task.task,
-                                       PlannerParams{}, 1);
+  const BarPlan plan = testing::PlanMarked(scene, "C-24", PlannerParams{}, 1, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
   const Verdict ok = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
   ASSERT_TRUE(ok.ok) << DescribeVerdict(ok);

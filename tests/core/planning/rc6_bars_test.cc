@@ -10,17 +10,11 @@
 namespace rebarcell::planning {
 namespace {
 
-using testing::BarLabelled;
+using testing::PlanMarked;
 using testing::ReferenceScene;
 
 constexpr std::uint64_t kSeed = 1;
 
-BarPlan PlanBar(const PlanningScene& scene, const std::string& mark, const PlannerParams& params,
-                collision::QueryContext& ctx) {
-  const BarTaskResult task = MakeBarTask(scene.cage, BarLabelled(scene, mark).id);
-  EXPECT_TRUE(task.ok()) << (task.problems.empty() ? "" : task.problems.front());
-  return PlanBarWithSeed(*scene.cell, *scene.world, ctx, scene.cage, task.task, params, kSeed);
-}
 
 // rc6 A-23, a top-mat bar along x: robot 1 lets go after a tie (build order) and must leave past
 // the tying robot, which stands at that tie's approach right beside robot 1's grip. Robot 1's
@@ -33,13 +27,13 @@ TEST(Rc6BarsTest, TopBarA23LetsRobot1LeaveWhileTheTyingRobotWaitsAside) {
   collision::QueryContext ctx(*scene.world);
   PlannerParams direct_only;
   direct_only.tie.wait_aside_for_returns = false;
-  const BarPlan before = PlanBar(scene, "A-23", direct_only, ctx);
+  const BarPlan before = PlanMarked(scene, "A-23", direct_only, kSeed, ctx);
   ASSERT_FALSE(before.ok());
   EXPECT_NE(before.message.find("robot 1 cannot move between home and its grip"), std::string::npos)
       << before.message;
 
   const PlannerParams params;
-  const BarPlan plan = PlanBar(scene, "A-23", params, ctx);
+  const BarPlan plan = PlanMarked(scene, "A-23", params, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
   const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
   EXPECT_TRUE(v.ok) << DescribeVerdict(v);
@@ -67,10 +61,10 @@ TEST(Rc6BarsTest, EndBarsB3AndB37ReachTheirTieOnceTheReleasedRobotIsBack) {
   PlannerParams direct_only;
   direct_only.tie.wait_aside_for_returns = false;
   for (const char* mark : {"B-3", "B-37"}) {
-    const BarPlan before = PlanBar(scene, mark, direct_only, ctx);
+    const BarPlan before = PlanMarked(scene, mark, direct_only, kSeed, ctx);
     ASSERT_FALSE(before.ok()) << mark;
     EXPECT_NE(before.message.find("it breaks a cell limit"), std::string::npos) << before.message;
-    const BarPlan plan = PlanBar(scene, mark, PlannerParams{}, ctx);
+    const BarPlan plan = PlanMarked(scene, mark, PlannerParams{}, kSeed, ctx);
     ASSERT_TRUE(plan.ok()) << mark << ": " << plan.message;
     EXPECT_FALSE(plan.failed_tie.has_value()) << mark;
     const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);

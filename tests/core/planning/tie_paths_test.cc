@@ -16,17 +16,10 @@
 namespace rebarcell::planning {
 namespace {
 
-using testing::BarLabelled;
+using testing::PlanMarked;
 using testing::ReferenceScene;
 
 constexpr std::uint64_t kSeed = 1;
-
-BarPlan PlanBar(const PlanningScene& scene, const std::string& mark, const PlannerParams& params,
-                std::uint64_t seed, collision::QueryContext& ctx) {
-  const BarTaskResult task = MakeBarTask(scene.cage, BarLabelled(scene, mark).id);
-  EXPECT_TRUE(task.ok()) << (task.problems.empty() ? "" : task.problems.front());
-  return PlanBarWithSeed(*scene.cell, *scene.world, ctx, scene.cage, task.task, params, seed);
-}
 
 // rc4 B-20, a top-mat bar: on main before this change (seed 1) robot 2's path to the approach
 // of tie #219, between the placing robots' arms, was not found in 4000 iterations. It plans and
@@ -39,7 +32,7 @@ TEST(TiePathsTest, Rc4B20PlansAndItsTiePathsKeepJoint6BetweenTheirEnds) {
   collision::QueryContext ctx(*scene.world);
   PlannerParams params;
   params.tie.candidates = 1;
-  const BarPlan plan = PlanBar(scene, "B-20", params, kSeed, ctx);
+  const BarPlan plan = PlanMarked(scene, "B-20", params, kSeed, ctx);
   ASSERT_TRUE(plan.ok()) << plan.message;
   const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
   EXPECT_TRUE(v.ok) << DescribeVerdict(v);
@@ -72,7 +65,7 @@ TEST(TiePathsTest, MiniA3TiesFasterWithNearConfigurationsAndSmoothPaths) {
   double tying_s[2] = {0.0, 0.0};
   int i = 0;
   for (const PlannerParams& params : {PlannerParams{}, first_found}) {
-    const BarPlan plan = PlanBar(scene, "A-3", params, kSeed, ctx);
+    const BarPlan plan = PlanMarked(scene, "A-3", params, kSeed, ctx);
     ASSERT_TRUE(plan.ok()) << plan.message;
     const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
     EXPECT_TRUE(v.ok) << DescribeVerdict(v);

@@ -11,9 +11,9 @@
 
 #include "core/formats/cell_json.h"
 #include "core/model/reference_cages.h"
-#include "core/planning/cage_planner.h"
 #include "core/planning/planning_scene.h"
 #include "core/sequencing/sequencer.h"
+#include "tests/core/planning/planning_test_util.h"
 
 namespace rebarcell::sequencing {
 namespace {
@@ -51,20 +51,8 @@ TEST(GeneratedSequencePlanTest, Rc1OnItsJigIsSequencedThenPlansCompletelyAndVeri
   }
 
   cage.supplementary = seq.sequence;
-  const planning::PlanningScene scene = planning::MakePlanningScene(cell, cage);
-  planning::CagePlanParams params;
-  params.threads = 2;
-  const planning::CagePlan plan = planning::PlanCage(scene, params);
-  const planning::CagePlanReport& report = plan.report;
-  EXPECT_EQ(report.bars_total, 30);
-  EXPECT_EQ(report.bars_planned, 30) << planning::DescribeCagePlan(plan);
-  EXPECT_EQ(report.bars_failed, 0);
-  EXPECT_TRUE(report.verified);
-  for (const planning::BarResult& b : plan.bars) {
-    EXPECT_TRUE(b.planned()) << b.label << ": " << b.FailureReason();
-    EXPECT_TRUE(b.verdict.ok) << b.label;
-  }
-  EXPECT_EQ(report.ties, static_cast<std::int64_t>(seq.sequence.ties.size()));
+  planning::testing::ExpectPlansCompletelyAndVerifies(planning::MakePlanningScene(cell, cage), 30,
+                                                      static_cast<int>(seq.sequence.ties.size()));
 }
 
 }  // namespace

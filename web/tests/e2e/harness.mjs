@@ -3,9 +3,27 @@
 import { mkdirSync } from 'node:fs';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
-import { ARTIFACTS } from '../server.mjs';
+import { ARTIFACTS, api } from '../server.mjs';
 
 export * from '../server.mjs';
+
+// Waits for job `id` to succeed (polling every `every` ms) and returns it; throws when it ends
+// otherwise.
+export async function waitForJob(server, id, every = 200) {
+  for (;;) {
+    const j = await api(server, 'GET', `/api/v1/jobs/${id}`);
+    if (j.json.state === 'succeeded') return j.json;
+    if (!['queued', 'running'].includes(j.json.state)) throw new Error(`planning job ${j.json.state}: ${j.json.error}`);
+    await new Promise((r) => setTimeout(r, every));
+  }
+}
+
+// The plan a planning job makes (GET /plans/{id}, with its ETag), once the job has succeeded.
+export async function waitForPlan(server, jobId) {
+  const job = await waitForJob(server, jobId);
+  const plan = await api(server, 'GET', `/api/v1/plans/${job.plan_id}`);
+  return { ...plan.json, etag: plan.headers.get('etag') };
+}
 
 export async function launchBrowser() {
   return chromium.launch({

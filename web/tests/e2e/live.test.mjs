@@ -12,7 +12,7 @@ import { mkdtempSync, rmSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import {
-  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, BUILD,
+  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, BUILD, waitForPlan,
 } from './harness.mjs';
 
 const CELL_BIN = path.join(BUILD, 'bin', 'rebarcell-cell');
@@ -27,18 +27,6 @@ test.after(async () => {
   await browser?.close();
   await server?.stop();
 });
-
-async function waitForPlan(jobId) {
-  for (;;) {
-    const j = await api(server, 'GET', `/api/v1/jobs/${jobId}`);
-    if (j.json.state === 'succeeded') {
-      const plan = await api(server, 'GET', `/api/v1/plans/${j.json.plan_id}`);
-      return { ...plan.json, etag: plan.headers.get('etag') };
-    }
-    assert.ok(['queued', 'running'].includes(j.json.state), `planning job ${j.json.state}: ${j.json.error}`);
-    await new Promise((r) => setTimeout(r, 200));
-  }
-}
 
 // What the page's live view shows now: per bar whether it stands in the cage and in which colour
 // status, the twin's state, the robots' joints, the plan time, the next expected event's time.
@@ -61,7 +49,7 @@ test('live build of mini with the real cell simulator: ghosts until built, the r
   assert.equal(up.status, 201, up.text);
   const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`, { body: { seed: 1, threads: 2 } });
   assert.equal(job.status, 202, job.text);
-  const plan = await waitForPlan(job.json.id);
+  const plan = await waitForPlan(server, job.json.id);
   assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
   const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
   assert.equal(approved.status, 200, approved.text);

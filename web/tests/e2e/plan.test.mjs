@@ -11,6 +11,7 @@ import test from 'node:test';
 import assert from 'node:assert/strict';
 import {
   cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, placementOf,
+  waitForPlan,
 } from './harness.mjs';
 import { subsetCage, idsOf } from '../fixtures.mjs';
 
@@ -38,24 +39,11 @@ async function uploadSubset(marks, name) {
   return up.json;
 }
 
-// Waits for a planning job: its plan (GET /plans/{id}) with the ETag.
-async function waitForPlan(jobId) {
-  for (;;) {
-    const j = await api(server, 'GET', `/api/v1/jobs/${jobId}`);
-    if (j.json.state === 'succeeded') {
-      const plan = await api(server, 'GET', `/api/v1/plans/${j.json.plan_id}`);
-      return { ...plan.json, etag: plan.headers.get('etag') };
-    }
-    assert.ok(['queued', 'running'].includes(j.json.state), `planning job ${j.json.state}: ${j.json.error}`);
-    await new Promise((r) => setTimeout(r, 200));
-  }
-}
-
 // Plans a cage through the API (one thread) and waits for the job.
 async function planThroughApi(cageId, seed = 1) {
   const job = await api(server, 'POST', `/api/v1/cages/${cageId}/plans`, { body: { seed, threads: 1 } });
   assert.equal(job.status, 202, job.text);
-  return waitForPlan(job.json.id);
+  return waitForPlan(server, job.json.id);
 }
 
 async function openCage(page, name) {
@@ -231,7 +219,7 @@ test('live build on mini: a simulated cell posts events, the bar is carried, the
   assert.equal(up.status, 201, up.text);
   const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`, { body: { seed: 1, threads: 2 } });
   assert.equal(job.status, 202, job.text);
-  const plan = await waitForPlan(job.json.id);
+  const plan = await waitForPlan(server, job.json.id);
   assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
   const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
   assert.equal(approved.status, 200, approved.text);

@@ -5,7 +5,7 @@
 // bar is tied, the ties made so far shown) or rc1 (playback stopped while a bar is carried);
 // BAR=<mark> picks the bar; SEED, THREADS.
 import path from 'node:path';
-import { cli, startServer, launchBrowser, openDashboard, api, assertConsole, ROOT } from './harness.mjs';
+import { cli, startServer, launchBrowser, openDashboard, api, assertConsole, ROOT, waitForJob } from './harness.mjs';
 
 const out = process.argv[2] || path.join(ROOT, 'docs', 'screenshot.png');
 const server = await startServer({ workers: 1 });
@@ -17,12 +17,7 @@ try {
   const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`,
     { body: { seed: Number(process.env.SEED ?? 1), threads: Number(process.env.THREADS ?? 2) } });
   if (job.status !== 202) throw new Error(job.text);
-  for (;;) {
-    const j = await api(server, 'GET', `/api/v1/jobs/${job.json.id}`);
-    if (j.json.state === 'succeeded') break;
-    if (!['queued', 'running'].includes(j.json.state)) throw new Error(`planning ${j.json.state}: ${j.json.error}`);
-    await new Promise((r) => setTimeout(r, 500));
-  }
+  await waitForJob(server, job.json.id, 500);
   const page = await openDashboard(browser, server, server.engineer);
   await page.waitForFunction(() => window.rebarcell.state.plan, null, { timeout: 60000 });
   await page.click('#tabs button[data-tab="plan"]');

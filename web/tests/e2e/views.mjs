@@ -6,7 +6,7 @@
 // Not a test: it asserts nothing and is not registered in ctest.
 import path from 'node:path';
 import { mkdirSync } from 'node:fs';
-import { cli, startServer, launchBrowser, openDashboard, api, ARTIFACTS } from './harness.mjs';
+import { cli, startServer, launchBrowser, openDashboard, api, ARTIFACTS, waitForJob } from './harness.mjs';
 
 const out = process.argv[2] || path.join(ARTIFACTS, 'views');
 mkdirSync(out, { recursive: true });
@@ -22,14 +22,6 @@ const upload = async (name) => {
   if (up.status !== 201) throw new Error(up.text);
   return up.json;
 };
-const waitJob = async (id) => {
-  for (;;) {
-    const j = await api(server, 'GET', `/api/v1/jobs/${id}`);
-    if (j.json.state === 'succeeded') return j.json;
-    if (!['queued', 'running'].includes(j.json.state)) throw new Error(`planning ${j.json.state}: ${j.json.error}`);
-    await new Promise((r) => setTimeout(r, 300));
-  }
-};
 const openCage = async (page, name) => {
   await page.locator('#cage-list tbody tr', { has: page.locator('td:first-child', { hasText: new RegExp(`^${name}$`) }) }).click();
   await page.waitForFunction((n) => window.rebarcell.state.cage?.name === n, name);
@@ -39,7 +31,7 @@ try {
   await upload('rc1');
   await upload('rc6');
   const job = await api(server, 'POST', `/api/v1/cages/${mini.id}/plans`, { body: { seed: 1, threads: 2 } });
-  const done = await waitJob(job.json.id);
+  const done = await waitForJob(server, job.json.id, 300);
   const page = await openDashboard(browser, server, server.engineer);
   await page.waitForFunction(() => document.getElementById('stream-status').textContent === 'live');
   // 1. The cage list and rc6 in the cage view.
