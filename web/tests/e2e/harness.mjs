@@ -25,6 +25,20 @@ export async function waitForPlan(server, jobId) {
   return { ...plan.json, etag: plan.headers.get('etag') };
 }
 
+// Uploads the cage JSON `text` as `name`, plans it (seed 1, two threads) and approves the plan,
+// which must verify; throws otherwise. The uploaded cage and the approved plan.
+export async function uploadPlanAndApprove(server, text, name) {
+  const up = await api(server, 'POST', `/api/v1/cages?name=${name}`, { body: text });
+  if (up.status !== 201) throw new Error(`upload of ${name}: ${up.status} ${up.text}`);
+  const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`, { body: { seed: 1, threads: 2 } });
+  if (job.status !== 202) throw new Error(`planning ${name}: ${job.status} ${job.text}`);
+  const plan = await waitForPlan(server, job.json.id);
+  if (plan.report?.verified !== true) throw new Error(`the plan of ${name} does not verify: ${JSON.stringify(plan.report?.failed)}`);
+  const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
+  if (approved.status !== 200) throw new Error(`approval of plan ${plan.id}: ${approved.status} ${approved.text}`);
+  return { cage: up.json, plan };
+}
+
 export async function launchBrowser() {
   return chromium.launch({
     executablePath: '/usr/bin/chromium',

@@ -12,7 +12,7 @@ import { mkdtempSync, rmSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import {
-  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, BUILD, waitForPlan,
+  cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, BUILD, uploadPlanAndApprove,
 } from './harness.mjs';
 
 const CELL_BIN = path.join(BUILD, 'bin', 'rebarcell-cell');
@@ -45,14 +45,7 @@ const sample = (page) => page.evaluate(() => {
 
 test('live build of mini with the real cell simulator: ghosts until built, the robots move in step with the events, the end matches the twin', { timeout: 600000 }, async (t) => {
   if (!existsSync(CELL_BIN)) { t.skip(`${CELL_BIN} is not built`); return; }
-  const up = await api(server, 'POST', '/api/v1/cages?name=mini', { body: cli('cage', 'generate', 'mini') });
-  assert.equal(up.status, 201, up.text);
-  const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`, { body: { seed: 1, threads: 2 } });
-  assert.equal(job.status, 202, job.text);
-  const plan = await waitForPlan(server, job.json.id);
-  assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
-  const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
-  assert.equal(approved.status, 200, approved.text);
+  const { plan } = await uploadPlanAndApprove(server, cli('cage', 'generate', 'mini'), 'mini');
 
   const page = await openDashboard(browser, server, server.engineer);
   await page.waitForFunction(() => window.rebarcell.state.cage?.name === 'mini' && window.rebarcell.state.plan);

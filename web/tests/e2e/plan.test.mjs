@@ -11,7 +11,7 @@ import test from 'node:test';
 import assert from 'node:assert/strict';
 import {
   cli, startServer, launchBrowser, openDashboard, screenshotAndCheckCanvas, api, assertConsole, placementOf,
-  waitForPlan,
+  waitForPlan, uploadPlanAndApprove,
 } from './harness.mjs';
 import { subsetCage, idsOf } from '../fixtures.mjs';
 
@@ -215,14 +215,7 @@ test('live build on mini: a simulated cell posts events, the bar is carried, the
   // mini: the generated 7-bar mat that plans and verifies completely (helpers' STATUS.md).
   const text = cli('cage', 'generate', 'mini');
   const mini = JSON.parse(text);
-  const up = await api(server, 'POST', '/api/v1/cages?name=mini', { body: text });
-  assert.equal(up.status, 201, up.text);
-  const job = await api(server, 'POST', `/api/v1/cages/${up.json.id}/plans`, { body: { seed: 1, threads: 2 } });
-  assert.equal(job.status, 202, job.text);
-  const plan = await waitForPlan(server, job.json.id);
-  assert.equal(plan.report.verified, true, JSON.stringify(plan.report.failed));
-  const approved = await api(server, 'POST', `/api/v1/plans/${plan.id}/approve`, { headers: { 'If-Match': plan.etag } });
-  assert.equal(approved.status, 200, approved.text);
+  const { plan } = await uploadPlanAndApprove(server, text, 'mini');
   // The cell PC: pull the approved program (the server made it at approval), start an execution.
   const program = await api(server, 'GET', `/api/v1/plans/${plan.id}/program?format=json`);
   assert.equal(program.status, 200, `no program after approval: ${program.text}`);
