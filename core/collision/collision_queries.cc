@@ -192,6 +192,13 @@ struct QueryContext::Impl {
   std::vector<int> group_changed;  // per group: how many of its slots changed
   // Per group: the bit set (as pair_dirty) of the pairs that have a slot of the group.
   std::vector<std::vector<std::uint64_t>> group_pair_mask;
+  // Per two groups g1 < g2 with pairs between them: the bit set of those pairs.
+  struct BetweenGroups {
+    int g1 = 0;
+    int g2 = 0;
+    std::vector<std::uint64_t> mask;
+  };
+  std::vector<BetweenGroups> between_groups;
   std::vector<Aabb> group_box;
   std::vector<std::uint32_t> near_groups;
   std::vector<std::pair<int, int>> slot_pairs;  // WorldData::moving_pairs as slots
@@ -654,6 +661,17 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     if (memo) ctx.pair_dirty[p >> 6] &= ~(std::uint64_t{1} << (p & 63));
     return false;
   };
+  if (use_near) {
+    // Two groups whose union boxes are apart: every pair between them is apart (a body's box
+    // lies in its group's union), so the pair loop would find each without a hit and mark it
+    // clean. Marked clean here at once, word by word; the loop below then visits only the
+    // other pairs, in the same order, and finds the same hits.
+    for (const QueryContext::Impl::BetweenGroups& bg : ctx.between_groups) {
+      if (ctx.group_changed[bg.g1] == 0 && ctx.group_changed[bg.g2] == 0) continue;
+      if (overlap(ctx.group_box[bg.g1], ctx.group_box[bg.g2])) continue;
+      for (std::size_t i = 0; i < bg.mask.size(); ++i) ctx.pair_dirty[i] &= ~bg.mask[i];
+    }
+  }
   if (memo) {
     // The pairs not known clean, in index order.
     for (std::size_t word = 0; word < ctx.pair_dirty.size(); ++word) {
@@ -939,6 +957,21 @@ QueryContext::QueryContext(const CollisionWorld& world, CheckerKind kind)
   for (std::size_t p = 0; p < c.slot_pairs.size(); ++p) {
     for (const int k : {c.slot_pairs[p].first, c.slot_pairs[p].second}) {
       c.group_pair_mask[c.group_of_slot[k]][p >> 6] |= std::uint64_t{1} << (p & 63);
+    }
+  }
+  const int ng = static_cast<int>(w.moving_groups.size());
+  for (int g1 = 0; g1 < ng; ++g1) {
+    for (int g2 = g1 + 1; g2 < ng; ++g2) {
+      QueryContext::Impl::BetweenGroups bg{g1, g2, std::vector<std::uint64_t>(c.pair_dirty.size(), 0)};
+      bool any = false;
+      for (std::size_t p = 0; p < c.slot_pairs.size(); ++p) {
+        const int ga = c.group_of_slot[c.slot_pairs[p].first], gb = c.group_of_slot[c.slot_pairs[p].second];
+        if ((ga == g1 && gb == g2) || (ga == g2 && gb == g1)) {
+          bg.mask[p >> 6] |= std::uint64_t{1} << (p & 63);
+          any = true;
+        }
+      }
+      if (any) c.between_groups.push_back(std::move(bg));
     }
   }
 }

@@ -34,11 +34,28 @@ class RigidTransform {
   Eigen::Vector3d fixed_axis_angles() const;
 
   RigidTransform inverse() const { return RigidTransform(R_.transpose(), -(R_.transpose() * p_)); }
+  // X_AC = X_AB * X_BC: the bits of Eigen's R_ * X_BC.R_ and R_ * X_BC.p_ + p_ (see RotateInto).
   RigidTransform operator*(const RigidTransform& X_BC) const {
-    return RigidTransform(R_ * X_BC.R_, R_ * X_BC.p_ + p_);
+    RigidTransform X_AC(NoInit{});
+    const double* b = X_BC.R_.data();
+    double* out = X_AC.R_.data();
+    for (int j = 0; j < 3; ++j) RotateInto(b[3 * j], b[3 * j + 1], b[3 * j + 2], out + 3 * j);
+    const Eigen::Vector3d& v = X_BC.p_;
+    RotateInto(v.x(), v.y(), v.z(), X_AC.p_.data());
+    X_AC.p_.x() += p_.x();
+    X_AC.p_.y() += p_.y();
+    X_AC.p_.z() += p_.z();
+    return X_AC;
   }
-  // Maps a point given in frame B to frame A.
-  Eigen::Vector3d operator*(const Eigen::Vector3d& p_BQ) const { return R_ * p_BQ + p_; }
+  // Maps a point given in frame B to frame A: the bits of Eigen's R_ * p_BQ + p_.
+  Eigen::Vector3d operator*(const Eigen::Vector3d& p_BQ) const {
+    Eigen::Vector3d p_AQ;
+    RotateInto(p_BQ.x(), p_BQ.y(), p_BQ.z(), p_AQ.data());
+    p_AQ.x() += p_.x();
+    p_AQ.y() += p_.y();
+    p_AQ.z() += p_.z();
+    return p_AQ;
+  }
 
   Eigen::Isometry3d ToIsometry() const;
 
@@ -50,6 +67,21 @@ class RigidTransform {
   }
 
  private:
+  struct NoInit {};
+  explicit RigidTransform(NoInit) {}
+  // out = R_ * (x, y, z) rounded as Eigen 3.4 rounds a fixed-size 3x3 product (matrix times
+  // matrix column or vector): rows 0 and 1 (its packet path) summed left to right, row 2 (its
+  // scalar path) as a0 x + (a1 y + a2 z). Written out so that composition and point mapping
+  // inline (Eigen's products were out-of-line calls, a fifth of the collision checker's
+  // forward kinematics) with the same bits: tests/core/geometry/rigid_transform_test.cc
+  // compares them with Eigen's products on random and signed-zero inputs.
+  void RotateInto(double x, double y, double z, double* out) const {
+    const double* a = R_.data();  // column-major: a[i + 3 k] = R_(i, k)
+    out[0] = (a[0] * x + a[3] * y) + a[6] * z;
+    out[1] = (a[1] * x + a[4] * y) + a[7] * z;
+    out[2] = a[2] * x + (a[5] * y + a[8] * z);
+  }
+
   Eigen::Matrix3d R_;
   Eigen::Vector3d p_;
 };

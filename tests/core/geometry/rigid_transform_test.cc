@@ -1,6 +1,7 @@
 #include "core/geometry/rigid_transform.h"
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <stdexcept>
 
@@ -139,6 +140,56 @@ TEST(RigidTransformTest, RotationAngleKnownValues) {
   EXPECT_NEAR(RotationAngle(RotX(0.1), RotX(-0.2)), 0.3, 1e-14);
   EXPECT_NEAR(RotationAngle(Eigen::Matrix3d::Identity(), RotY(kPi)), kPi, 1e-12);
   EXPECT_NEAR(RotationAngle(RotZ(3.0), RotZ(-3.0)), 2 * kPi - 6.0, 1e-12);
+}
+
+// operator* is written out (rigid_transform.h, RotateInto) to be inlined; it must give exactly
+// the bits of Eigen's products, which the planner's results were computed with: random
+// matrices (not only rotations, so that every product term matters), and entries set to
+// +-0, +-1 and tiny values, where a different summation order or a skipped term would show
+// in the last bit or the sign of a zero.
+TEST(RigidTransformTest, CompositionAndPointMappingHaveTheBitsOfEigensProducts) {
+  TestRandom rng(kSeed + 7);
+  const double special[] = {0.0, -0.0, 1.0, -1.0, 0.5, 1e-300, -1e-300, 3e300};
+  auto same = [](const double* a, const double* b, int n) { return std::memcmp(a, b, n * sizeof(double)) == 0; };
+  int mismatches = 0;
+  for (int i = 0; i < 200000; ++i) {
+    Eigen::Matrix3d Ra, Rb;
+    Eigen::Vector3d pa, pb, v;
+    for (int k = 0; k < 9; ++k) {
+      Ra.data()[k] = rng.Uniform(-2, 2);
+      Rb.data()[k] = rng.Uniform(-2, 2);
+    }
+    pa = rng.Vector(-2, 2);
+    pb = rng.Vector(-2, 2);
+    v = rng.Vector(-2, 2);
+    if (i % 3 == 0) {
+      for (int n = 0; n < 12; ++n) {
+        const int k = static_cast<int>(rng.Uniform() * 24);
+        const double x = special[static_cast<int>(rng.Uniform() * 8)];
+        if (k < 9) {
+          Ra.data()[k] = x;
+        } else if (k < 18) {
+          Rb.data()[k - 9] = x;
+        } else if (k < 21) {
+          pb[k - 18] = x;
+        } else {
+          v[k - 21] = x;
+        }
+      }
+      pa[static_cast<int>(rng.Uniform() * 3)] = special[static_cast<int>(rng.Uniform() * 2)];
+    }
+    const RigidTransform A(Ra, pa), B(Rb, pb);
+    const Eigen::Matrix3d R_eigen = Ra * Rb;
+    const Eigen::Vector3d p_eigen = Ra * pb + pa;
+    const Eigen::Vector3d v_eigen = Ra * v + pa;
+    const RigidTransform AB = A * B;
+    const Eigen::Vector3d Av = A * v;
+    if (!same(AB.rotation().data(), R_eigen.data(), 9) || !same(AB.translation().data(), p_eigen.data(), 3) ||
+        !same(Av.data(), v_eigen.data(), 3)) {
+      ++mismatches;
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
 }
 
 TEST(SlerpTest, EndPointsAndMidpointOnRandomPoses) {
