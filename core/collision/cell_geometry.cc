@@ -89,8 +89,7 @@ class CellModelKinematics final : public CellKinematics {
     X->resize(kNumRobots * kNumFrames);
     for (int r = 0; r < kNumRobots; ++r) {
       const kinematics::RobotQ q_r = q.segment<kinematics::kDofPerRobot>(r * kinematics::kDofPerRobot);
-      const kinematics::RobotFrames f = cell_.ComputeRobotFrames(r, q_r);
-      std::copy(f.X_Cell.begin(), f.X_Cell.end(), X->begin() + r * kNumFrames);
+      cell_.ComputeRobotFrames(r, q_r, X->data() + r * kNumFrames);
     }
   }
 
@@ -106,8 +105,7 @@ class CellModelKinematics final : public CellKinematics {
       const int o = r * kinematics::kDofPerRobot;
       if (std::memcmp(q.data() + o, q_prev.data() + o, sizeof(double) * kinematics::kDofPerRobot) == 0) continue;
       const kinematics::RobotQ q_r = q.segment<kinematics::kDofPerRobot>(o);
-      const kinematics::RobotFrames f = cell_.ComputeRobotFrames(r, q_r);
-      std::copy(f.X_Cell.begin(), f.X_Cell.end(), X->begin() + r * kNumFrames);
+      cell_.ComputeRobotFrames(r, q_r, X->data() + r * kNumFrames);
     }
   }
 

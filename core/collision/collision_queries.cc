@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -465,10 +464,16 @@ int ResolveBar(const CollisionWorld& world, model::RebarId id, const char* what)
   return b;
 }
 
-// True when the two poses are the same bit for bit.
+// True when the two poses are the same bit for bit (as memcmp of their twelve doubles, inlined).
 bool SameBits(const geometry::RigidTransform& a, const geometry::RigidTransform& b) {
-  return std::memcmp(a.rotation().data(), b.rotation().data(), 9 * sizeof(double)) == 0 &&
-         std::memcmp(a.translation().data(), b.translation().data(), 3 * sizeof(double)) == 0;
+  const double* ra = a.rotation().data();
+  const double* rb = b.rotation().data();
+  const double* pa = a.translation().data();
+  const double* pb = b.translation().data();
+  std::uint64_t diff = 0;
+  for (int i = 0; i < 9; ++i) diff |= std::bit_cast<std::uint64_t>(ra[i]) ^ std::bit_cast<std::uint64_t>(rb[i]);
+  for (int i = 0; i < 3; ++i) diff |= std::bit_cast<std::uint64_t>(pa[i]) ^ std::bit_cast<std::uint64_t>(pb[i]);
+  return diff == 0;
 }
 
 // Poses the moving bodies and the held bar, resolves the query's bars.
@@ -512,9 +517,9 @@ void Prepare(const CollisionWorld& world, QueryContext::Impl& ctx, const std::ve
       const geometry::RigidTransform& X_CellF = X[b.frame];
       if (b.is_box) {
         const geometry::RigidTransform X_CellBox = X_CellF * b.X_FrameBox;
-        ctx.moving[k] = internal::MakeBoxPrim(X_CellBox.rotation(), X_CellBox.translation(), b.half, b.half_nominal);
+        internal::SetBoxPrim(&ctx.moving[k], X_CellBox.rotation(), X_CellBox.translation(), b.half, b.half_nominal);
       } else {
-        ctx.moving[k] = internal::MakeCapsulePrim(X_CellF * b.p0, X_CellF * b.p1, b.radius, b.radius_nominal);
+        internal::SetCapsulePrim(&ctx.moving[k], X_CellF * b.p0, X_CellF * b.p1, b.radius, b.radius_nominal);
       }
       ctx.moving_box[k] = ctx.moving[k].aabb;
       ctx.group_clean[ctx.group_of_slot[k]] = 0;
@@ -601,9 +606,11 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     return;
   }
 
+  // Without branches (the same six comparisons): most tests in the loops below are misses.
   auto overlap = [pad](const Aabb& x, const Aabb& y) {
-    return x.lo.x() - pad <= y.hi.x() && y.lo.x() - pad <= x.hi.x() && x.lo.y() - pad <= y.hi.y() &&
-           y.lo.y() - pad <= x.hi.y() && x.lo.z() - pad <= y.hi.z() && y.lo.z() - pad <= x.hi.z();
+    return static_cast<bool>((x.lo.x() - pad <= y.hi.x()) & (y.lo.x() - pad <= x.hi.x()) &
+                             (x.lo.y() - pad <= y.hi.y()) & (y.lo.y() - pad <= x.hi.y()) &
+                             (x.lo.z() - pad <= y.hi.z()) & (y.lo.z() - pad <= x.hi.z()));
   };
   // The memo (see QueryContext::Impl) answers for pairs and groups whose prims did not change
   // since they were found clean: skipping them changes neither the hits nor their order.

@@ -65,31 +65,14 @@ namespace internal {
 Prim MakeCapsulePrim(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double radius,
                      double radius_nominal) {
   Prim p;
-  p.is_box = false;
-  p.p0 = p0;
-  p.p1 = p1;
-  p.radius = radius;
-  p.radius_nominal = radius_nominal;
-  p.aabb.lo = p0.cwiseMin(p1).array() - radius;
-  p.aabb.hi = p0.cwiseMax(p1).array() + radius;
-  p.sphere_center = 0.5 * (p0 + p1);
-  p.sphere_radius = 0.5 * (p1 - p0).norm() + std::max(radius, radius_nominal);
+  SetCapsulePrim(&p, p0, p1, radius, radius_nominal);
   return p;
 }
 
 Prim MakeBoxPrim(const Eigen::Matrix3d& R, const Eigen::Vector3d& center, const Eigen::Vector3d& half,
                  const Eigen::Vector3d& half_nominal) {
   Prim p;
-  p.is_box = true;
-  p.R = R;
-  p.center = center;
-  p.half = half;
-  p.half_nominal = half_nominal;
-  const Eigen::Vector3d e = R.cwiseAbs() * half;
-  p.aabb.lo = center - e;
-  p.aabb.hi = center + e;
-  p.sphere_center = center;
-  p.sphere_radius = half.cwiseMax(half_nominal).norm();
+  SetBoxPrim(&p, R, center, half, half_nominal);
   return p;
 }
 

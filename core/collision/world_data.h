@@ -2,6 +2,7 @@
 // Internal: the data of a CollisionWorld, shared by the world and the query implementation.
 // Not API: include collision_world.h instead. No FCL here.
 
+#include <algorithm>
 #include <string>
 #include <unordered_map>
 #include <utility>
@@ -212,6 +213,36 @@ struct WorldData {
   bool IsCrossingPair(int bar_a, int bar_b) const;
 };
 
+// Makes *p the capsule p0-p1 (radius inflated, radius_nominal without margin), in place: the
+// query context re-poses its moving bodies so at every state. The box fields of *p are left as
+// they are (never read for a capsule).
+inline void SetCapsulePrim(Prim* p, const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double radius,
+                           double radius_nominal) {
+  p->is_box = false;
+  p->p0 = p0;
+  p->p1 = p1;
+  p->radius = radius;
+  p->radius_nominal = radius_nominal;
+  p->aabb.lo = p0.cwiseMin(p1).array() - radius;
+  p->aabb.hi = p0.cwiseMax(p1).array() + radius;
+  p->sphere_center = 0.5 * (p0 + p1);
+  p->sphere_radius = 0.5 * (p1 - p0).norm() + std::max(radius, radius_nominal);
+}
+// Makes *p the box with axes R (in the cell) centred at `center`, in place; the capsule fields of
+// *p are left as they are (never read for a box).
+inline void SetBoxPrim(Prim* p, const Eigen::Matrix3d& R, const Eigen::Vector3d& center, const Eigen::Vector3d& half,
+                       const Eigen::Vector3d& half_nominal) {
+  p->is_box = true;
+  p->R = R;
+  p->center = center;
+  p->half = half;
+  p->half_nominal = half_nominal;
+  const Eigen::Vector3d e = R.cwiseAbs() * half;
+  p->aabb.lo = center - e;
+  p->aabb.hi = center + e;
+  p->sphere_center = center;
+  p->sphere_radius = half.cwiseMax(half_nominal).norm();
+}
 Prim MakeCapsulePrim(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double radius,
                      double radius_nominal);
 Prim MakeBoxPrim(const Eigen::Matrix3d& R, const Eigen::Vector3d& center, const Eigen::Vector3d& half,

@@ -90,17 +90,20 @@ std::array<geometry::RigidTransform, 8> CellModel::ArmLinkFramesInBase(RobotInde
 }
 
 RobotFrames CellModel::ComputeRobotFrames(RobotIndex r, const RobotQ& q_robot) const {
-  const RobotDescription& rd = d_.robots.at(r);
   RobotFrames f;
+  ComputeRobotFrames(r, q_robot, f.X_Cell.data());
+  return f;
+}
+
+void CellModel::ComputeRobotFrames(RobotIndex r, const RobotQ& q_robot, geometry::RigidTransform* X) const {
+  const RobotDescription& rd = d_.robots.at(r);
   const Eigen::Vector3d g = GantryPosition(q_robot);
-  auto& X = f.X_Cell;
   X[static_cast<int>(Frame::kBridge)] = geometry::RigidTransform(Eigen::Vector3d(g.x(), 0, 0));
   X[static_cast<int>(Frame::kGantry)] = geometry::RigidTransform(g);
   const geometry::RigidTransform X_CellBase = geometry::RigidTransform(g) * rd.gantry.X_GantryBase;
   const auto links = ArmLinkFramesInBase(r, ArmJoints(q_robot));
   for (int i = 0; i < 8; ++i) X[static_cast<int>(Frame::kBase) + i] = X_CellBase * links[i];
   X[static_cast<int>(Frame::kTcp)] = X[static_cast<int>(Frame::kTool0)] * rd.tool.X_Tool0Tcp;
-  return f;
 }
 
 std::array<RobotFrames, kNumRobots> CellModel::ComputeFrames(const CellQ& q) const {

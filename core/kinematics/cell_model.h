@@ -239,6 +239,8 @@ class CellModel {
 
   // Every frame of robot `r` in the Cell frame, from its 9 joints (URDF chain for the links).
   RobotFrames ComputeRobotFrames(RobotIndex r, const RobotQ& q_robot) const;
+  // The same poses written to X_Cell[0 .. kNumFrames - 1] (indexed by Frame), with no copy.
+  void ComputeRobotFrames(RobotIndex r, const RobotQ& q_robot, geometry::RigidTransform* X_Cell) const;
   // Every frame of every robot.
   std::array<RobotFrames, kNumRobots> ComputeFrames(const CellQ& q) const;
   // Link frames of the arm alone in its base frame (index 0 = base (identity), 1..6 = link_1

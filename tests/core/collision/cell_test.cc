@@ -281,6 +281,65 @@ TEST(CellTest, CheckersAgreeExactlyAlongWalksWhereOneRobotMovesAtATime) {
   EXPECT_LT(invalid, states - 50);
 }
 
+// The memo marks every pair between two groups (a robot's arm and tool; its gantry) clean at
+// once when the groups' union boxes are apart. Walks in which robot 1's gantry closes in on
+// robot 2's and backs off again, arms moving, so that the groups go from apart to overlapping
+// to colliding and back: the context that keeps its memo answers like a fresh context (first
+// collision) and like brute force (every collision) at every state and along every motion.
+TEST(CellTest, MemoOfPairsBetweenGroupsAgreesWhileTwoRobotsCloseIn) {
+  const kinematics::CellModel& cell = DefaultCell();
+  const CollisionWorld w = BuildCollisionWorld(cell, Rc6());
+  QueryContext fast(w, CheckerKind::kBroadphase);
+  geometry::RandomGenerator rng(20261225);
+  const StateQuery query{w.NoBars(), {}, {}};
+  int states = 0, robot_pairs = 0, free_states = 0;
+  for (int walk = 0; walk < 6; ++walk) {
+    CellQ q = cell.home();
+    const int x1 = kinematics::CellJointIndex(0, 0), x2 = kinematics::CellJointIndex(1, 0);
+    q[x2] = q[x1] + 1.1;
+    for (int step = 0; step < 80; ++step) {
+      CellQ q_next = q;
+      // In for 40 steps (2.5 cm each), out for 40; robot 2's arm and robot 1's arm move too.
+      q_next[x1] += step < 40 ? 0.025 : -0.025;
+      for (int j = 3; j < kinematics::kDofPerRobot; ++j) {
+        q_next[kinematics::CellJointIndex(0, j)] += rng.Uniform(-0.03, 0.03);
+        if (walk % 2 == 1) q_next[kinematics::CellJointIndex(1, j)] += rng.Uniform(-0.03, 0.03);
+      }
+      QueryContext fresh(w, CheckerKind::kBroadphase);
+      QueryContext brute(w, CheckerKind::kBruteForce);
+      const std::string where = "walk " + std::to_string(walk) + " step " + std::to_string(step);
+      const CollisionReport first = CheckState(w, fast, q_next, query, ReportMode::kFirstCollision);
+      ASSERT_EQ(first.Describe(), CheckState(w, fresh, q_next, query, ReportMode::kFirstCollision).Describe())
+          << where;
+      const CollisionReport all = CheckState(w, fast, q_next, query, ReportMode::kAllCollisions);
+      const CollisionReport all_brute = CheckState(w, brute, q_next, query, ReportMode::kAllCollisions);
+      ASSERT_EQ(all.Describe(), all_brute.Describe()) << where;
+      ASSERT_EQ(IsStateValid(w, fast, q_next, query), all_brute.valid) << where;
+      for (const CollisionPair& c : all_brute.collisions) {
+        if (c.a.type == BodyRef::Type::kCellBody && c.b.type == BodyRef::Type::kCellBody &&
+            w.body_robot(c.a.index) >= 0 && w.body_robot(c.b.index) >= 0 &&
+            w.body_robot(c.a.index) != w.body_robot(c.b.index)) {
+          ++robot_pairs;
+        }
+      }
+      free_states += all_brute.valid ? 1 : 0;
+      QueryContext fresh_motion(w, CheckerKind::kBroadphase);
+      const MotionCheck ma = CheckMotion(w, fast, q, q_next, query);
+      const MotionCheck mb = CheckMotion(w, fresh_motion, q, q_next, query);
+      ASSERT_EQ(ma.valid, mb.valid) << where;
+      ASSERT_EQ(ma.first_invalid_step, mb.first_invalid_step) << where;
+      ASSERT_EQ(ma.report.Describe(), mb.report.Describe()) << where;
+      ++states;
+      q = q_next;
+    }
+  }
+  std::printf("closing in: %d states, %d free, %d robot-robot pairs in collision\n", states, free_states,
+              robot_pairs);
+  // Both sides of the shortcut are exercised: free states (groups apart) and robot-robot hits.
+  EXPECT_GT(free_states, 50);
+  EXPECT_GT(robot_pairs, 20);
+}
+
 TEST(CellTest, NeighbourDistancesMatchTheSegmentDistanceOfTheCentrelines) {
   const CollisionWorld w = BuildCollisionWorld(DefaultCell(), Rc6());
   QueryContext fast(w, CheckerKind::kBroadphase);
