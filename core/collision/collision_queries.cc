@@ -185,8 +185,8 @@ struct QueryContext::Impl {
   int held_key_bar = -1;
   geometry::RigidTransform held_key_X;
   std::vector<Aabb> moving_box;                 // moving[k].aabb, packed
-  // Scratch of a state check: slots whose prim the last Prepare changed, the union box of each
-  // group, and per changed slot the bit set of groups whose union box its box overlaps.
+  // Scratch of a state check: slots whose prim the last Prepare changed, and (group_box) the
+  // union box of each group.
   std::vector<char> slot_changed;
   std::vector<int> group_changed;  // per group: how many of its slots changed
   // Per group: the bit set (as pair_dirty) of the pairs that have a slot of the group.
@@ -199,7 +199,6 @@ struct QueryContext::Impl {
   };
   std::vector<BetweenGroups> between_groups;
   std::vector<Aabb> group_box;
-  std::vector<std::uint32_t> near_groups;
   std::vector<std::pair<int, int>> slot_pairs;  // WorldData::moving_pairs as slots
   std::vector<Hit> hits;
   std::vector<BarDistance> best_by_bar;
@@ -630,8 +629,7 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
       ctx.memo_valid = true;
     }
   }
-  // Union boxes of the groups; for a slot that changed, the groups its box overlaps: a slot
-  // whose box misses a group's union box misses every body of that group.
+  // Union boxes of the groups (a body's box lies in its group's union).
   const int num_groups = nm == 0 ? 0 : static_cast<int>(w.moving_groups.size());
   for (int g = 0; g < num_groups; ++g) {
     const std::vector<int>& group = w.moving_groups[g];
@@ -642,24 +640,10 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     }
     ctx.group_box[g] = u;
   }
-  const bool use_near = memo && num_groups <= 32;
-  if (use_near) {
-    for (int k = 0; k < nm; ++k) {
-      if (!ctx.slot_changed[k]) continue;
-      std::uint32_t bits = 0;
-      for (int g = 0; g < num_groups; ++g) {
-        if (overlap(ctx.moving_box[k], ctx.group_box[g])) bits |= std::uint32_t{1} << g;
-      }
-      ctx.near_groups[k] = bits;
-    }
-  }
   // Checks moving pair p; true when the query stops. A pair found clean is remembered (memo).
   auto moving_pair = [&](int p) {
     const auto [a, b] = ctx.slot_pairs[p];
-    const bool apart =
-        use_near && ((ctx.slot_changed[a] && !((ctx.near_groups[a] >> ctx.group_of_slot[b]) & 1u)) ||
-                 (ctx.slot_changed[b] && !((ctx.near_groups[b] >> ctx.group_of_slot[a]) & 1u)));
-    if (!apart && overlap(ctx.moving_box[a], ctx.moving_box[b])) {
+    if (overlap(ctx.moving_box[a], ctx.moving_box[b])) {
       const std::size_t hits_before = ctx.hits.size();
       run.MovingVsMoving(a, b);
       if (run.stop) return true;
@@ -668,11 +652,12 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
     if (memo) ctx.pair_dirty[p >> 6] &= ~(std::uint64_t{1} << (p & 63));
     return false;
   };
-  if (use_near) {
-    // Two groups whose union boxes are apart: every pair between them is apart (a body's box
-    // lies in its group's union), so the pair loop would find each without a hit and mark it
-    // clean. Marked clean here at once, word by word; the loop below then visits only the
-    // other pairs, in the same order, and finds the same hits.
+  if (memo) {
+    // Two groups whose union boxes are apart: every pair between them is apart, so the pair
+    // loop would find each without a hit and mark it clean. Marked clean here at once, word by
+    // word; the loop below then visits only the other pairs, in the same order, and finds the
+    // same hits. (This replaced a per-slot test against every group's union box, whose cost
+    // exceeded the box tests it saved once the group pairs are taken out like this.)
     for (const QueryContext::Impl::BetweenGroups& bg : ctx.between_groups) {
       if (ctx.group_changed[bg.g1] == 0 && ctx.group_changed[bg.g2] == 0) continue;
       if (overlap(ctx.group_box[bg.g1], ctx.group_box[bg.g2])) continue;
@@ -948,7 +933,6 @@ QueryContext::QueryContext(const CollisionWorld& world, CheckerKind kind)
   c.pairs_of_slot.resize(w.moving_bodies.size());
   c.moving_box.resize(w.moving_bodies.size());
   c.slot_changed.assign(w.moving_bodies.size(), 1);
-  c.near_groups.assign(w.moving_bodies.size(), 0);
   c.group_box.resize(w.moving_groups.size());
   for (const auto& [i, j] : w.moving_pairs) c.slot_pairs.emplace_back(c.slot_of_body[i], c.slot_of_body[j]);
   for (std::size_t p = 0; p < w.moving_pairs.size(); ++p) {
