@@ -677,12 +677,36 @@ void Enumerate(const CollisionWorld& world, QueryContext& context, Run& run) {
       if (moving_pair(p)) return;
     }
   }
-  for (int h = 0; h < nh; ++h) {
-    const Aabb box = ctx.held[h].aabb.Inflated(pad);
-    for (int k = 0; k < nm; ++k) {
-      if (!overlap(box, ctx.moving_box[k])) continue;
-      run.HeldVsMoving(h, k);
-      if (run.stop) return;
+  // The held bar's capsules against the moving bodies, capsule by capsule, slot by slot. A
+  // capsule whose box misses a group's union box misses every body of that group, so the
+  // group's slots are skipped without their box tests (a bent bar has dozens of capsules);
+  // the remaining pairs are tested in the same order.
+  if (nh > 0 && nm > 0) {
+    Aabb held_union = ctx.held[0].aabb.Inflated(pad);
+    for (int h = 1; h < nh; ++h) {
+      const Aabb box = ctx.held[h].aabb.Inflated(pad);
+      held_union.lo = held_union.lo.cwiseMin(box.lo);
+      held_union.hi = held_union.hi.cwiseMax(box.hi);
+    }
+    std::uint64_t near_held = 0;  // groups whose union box the held bar's union box overlaps
+    const bool few_groups = num_groups <= 64;
+    for (int g = 0; g < num_groups && few_groups; ++g) {
+      if (overlap(held_union, ctx.group_box[g])) near_held |= std::uint64_t{1} << g;
+    }
+    for (int h = 0; h < nh && (near_held != 0 || !few_groups); ++h) {
+      const Aabb box = ctx.held[h].aabb.Inflated(pad);
+      std::uint64_t near = 0;
+      for (std::uint64_t bits = near_held; bits != 0; bits &= bits - 1) {
+        const int g = std::countr_zero(bits);
+        if (overlap(box, ctx.group_box[g])) near |= std::uint64_t{1} << g;
+      }
+      if (few_groups && near == 0) continue;
+      for (int k = 0; k < nm; ++k) {
+        if (few_groups && !((near >> ctx.group_of_slot[k]) & 1u)) continue;
+        if (!overlap(box, ctx.moving_box[k])) continue;
+        run.HeldVsMoving(h, k);
+        if (run.stop) return;
+      }
     }
   }
   ProbeData pd;
