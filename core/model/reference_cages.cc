@@ -511,6 +511,42 @@ std::vector<Vector3d> UBar(const Vector3d& web_bottom, const Vector3d& web_top,
   return {web_bottom + leg_vec, web_bottom, web_top, web_top + leg_vec};
 }
 
+// Installation rank of the k-th of n closed links slid on over the longitudinal bars along x:
+// from the middle outwards, alternating ends (middle 0, next towards +x 1, next towards -x 2,
+// ...), so that each one slides on from the nearer end past no link already in place.
+int SlideOnRank(int k, int n) {
+  const int mid = (n - 1) / 2;
+  const int off = k - mid;
+  return off <= 0 ? -2 * off : 2 * off - 1;
+}
+
+// A jig (variant "jig" of rc1, rc2, rc3): the cage raised `height_m` above the table on two
+// posts beyond the ends of its straight bars along x.
+struct JigSpec {
+  double height_m, post_clearance_m, post_offset_m, post_thickness_m;
+};
+
+// Adds the two posts of `jig` to the cage built so far: 0.5 thickness + offset beyond the bar
+// ends x0 and x1, `width_m` across y centred on `y_centre`, their tops post_clearance_m below
+// the lowest bar surface (a link slid off an end passes over them), their feet height_m below
+// it (on the table). `who` names the parameter struct in errors.
+void AddJigPosts(Builder& B, const JigSpec& jig, const std::string& who, double x0, double x1,
+                 double y_centre, double width_m) {
+  Require(jig.height_m > jig.post_clearance_m, (who + ".jig_height_m").c_str(), jig.height_m);
+  Require(jig.post_thickness_m > 0, (who + ".jig_post_thickness_m").c_str(), jig.post_thickness_m);
+  double z_low = std::numeric_limits<double>::infinity();
+  for (const Rebar& bar : B.cage().bars) {
+    for (const Vector3d& q : bar.SampledCenterline_Cage().points) {
+      z_low = std::min(z_low, q.z() - 0.5 * bar.diameter_m);
+    }
+  }
+  const double top = z_low - jig.post_clearance_m, bottom = z_low - jig.height_m;
+  const double off = jig.post_offset_m + 0.5 * jig.post_thickness_m;
+  for (double x : {x0 - off, x1 + off}) {
+    B.AddSupport({x, y_centre, 0.5 * (top + bottom)}, {jig.post_thickness_m, width_m, top - bottom}, "jig-post");
+  }
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -539,13 +575,8 @@ Cage GenerateRc1(const Rc1Params& p) {
   // other stirrup. The other way round, a longitudinal bar threaded through closed stirrups, a
   // gripper holding it would have to pass every stirrup (that needs regrasping, which the
   // planner does not do).
-  auto slide_on_rank = [n_st](int k) {
-    const int mid = (n_st - 1) / 2;
-    const int off = k - mid;
-    return off <= 0 ? -2 * off : 2 * off - 1;
-  };
   for (int k = 0; k < n_st; ++k) {
-    BarInfo bi{Role::kLink, 0, k, n_st, 10 + slide_on_rank(k), {}};
+    BarInfo bi{Role::kLink, 0, k, n_st, 10 + SlideOnRank(k, n_st), {}};
     const double vm = 0.5 * (v0 + v1);
     bi.grips = {GripSpec{-1, {xs[k], u0, vm}, kY, false}, GripSpec{-1, {xs[k], u1, vm}, -kY, false}};
     B.Add("D", ShapeKind::kClosedLink, dS,
@@ -604,19 +635,8 @@ Cage GenerateRc1(const Rc1Params& p) {
   };
   const bool on_jig = p.jig_height_m > 0;
   if (on_jig) {
-    Require(p.jig_height_m > p.jig_post_clearance_m, "Rc1Params.jig_height_m", p.jig_height_m);
-    Require(p.jig_post_thickness_m > 0, "Rc1Params.jig_post_thickness_m", p.jig_post_thickness_m);
-    double z_low = std::numeric_limits<double>::infinity();
-    for (const Rebar& bar : B.cage().bars) {
-      for (const Vector3d& q : bar.SampledCenterline_Cage().points) {
-        z_low = std::min(z_low, q.z() - 0.5 * bar.diameter_m);
-      }
-    }
-    const double top = z_low - p.jig_post_clearance_m, bottom = z_low - p.jig_height_m;
-    const double off = p.jig_post_offset_m + 0.5 * p.jig_post_thickness_m;
-    for (double x : {x0 - off, x1 + off}) {
-      B.AddSupport({x, W / 2, 0.5 * (top + bottom)}, {p.jig_post_thickness_m, W, top - bottom}, "jig-post");
-    }
+    AddJigPosts(B, {p.jig_height_m, p.jig_post_clearance_m, p.jig_post_offset_m, p.jig_post_thickness_m},
+                "Rc1Params", x0, x1, W / 2, W);
   }
   return Finalize(B, select, {L / 2, W / 2, H / 2}, on_jig);
 }
@@ -645,8 +665,19 @@ Cage GenerateRc2(const Rc2Params& p) {
   const double m_lo = u0 + mid_off, m_hi = u1 - mid_off;       // mid bars' coordinates
   const double t_diamond = CornerInset(rS, dS / 2 + g + kChordMargin + dV / 2);
   const double reach = t_diamond * std::sqrt(2.0);  // mid bar centre to diamond vertex
+  // On the table: squares, diamonds, corner verticals, mid-face verticals (threaded). On a jig
+  // (jig_height_m > 0): the 8 verticals first, held at their ends by the jig, then level by level
+  // the square and the diamond slid on over them along x, from the middle outwards, alternating
+  // ends (as rc1's stirrups); of a level the one nearer the middle first (the diamond lies on
+  // the +x side of its square).
+  const bool on_jig = p.jig_height_m > 0;
+  auto level_stage = [&](int k, bool diamond) {
+    if (!on_jig) return diamond ? 1 : 0;
+    const bool plus_side = k > (n_lv - 1) / 2;
+    return 10 + 2 * SlideOnRank(k, n_lv) + (diamond != plus_side ? 0 : 1);
+  };
   for (int k = 0; k < n_lv; ++k) {
-    BarInfo bi{Role::kLink, 0, k, n_lv, 0, {}};
+    BarInfo bi{Role::kLink, 0, k, n_lv, level_stage(k, false), {}};
     bi.grips = {GripSpec{-1, {xs[k], u0, mid}, kY, false}, GripSpec{-1, {xs[k], u1, mid}, -kY, false}};
     B.Add("B", ShapeKind::kClosedLink, dS,
           ClosedLink({xs[k], 0, 0}, kY, kZ, kX, u0, u1, u0, u1, rS, p.hook_tail_diameters * dS,
@@ -658,7 +689,7 @@ Cage GenerateRc2(const Rc2Params& p) {
     const Vector3d left(x, m_lo - reach, mid), bottom(x, mid, m_lo - reach), top(x, mid, m_hi + reach);
     const double side = (bottom - left).norm();
     const Vector3d eu = (bottom - left).normalized(), ev = (top - left).normalized();
-    BarInfo bi{Role::kDiamond, 0, k, n_lv, 1, {}};
+    BarInfo bi{Role::kDiamond, 0, k, n_lv, level_stage(k, true), {}};
     const Vector3d centre(x, mid, mid);
     const Vector3d m1 = 0.5 * (left + top), m2 = top + 0.5 * (bottom - left);
     bi.grips = {GripSpec{-1, m1, (centre - m1).normalized(), false},
@@ -673,12 +704,12 @@ Cage GenerateRc2(const Rc2Params& p) {
   for (const auto& [y, z] : std::vector<std::pair<double, double>>{
            {u0 + t_corner, u0 + t_corner}, {u1 - t_corner, u0 + t_corner},
            {u1 - t_corner, u1 - t_corner}, {u0 + t_corner, u1 - t_corner}}) {
-    B.AddStraight("A", dV, {x0, y, z}, {x1, y, z}, BarInfo{Role::kLongCorner, 0, idx++, 4, 2, {}});
+    B.AddStraight("A", dV, {x0, y, z}, {x1, y, z}, BarInfo{Role::kLongCorner, 0, idx++, 4, on_jig ? 0 : 2, {}});
   }
   idx = 0;
   for (const auto& [y, z] : std::vector<std::pair<double, double>>{
            {mid, m_lo}, {m_hi, mid}, {mid, m_hi}, {m_lo, mid}}) {
-    B.AddStraight("A", dV, {x0, y, z}, {x1, y, z}, BarInfo{Role::kLongOther, 0, idx++, 4, 3, {}});
+    B.AddStraight("A", dV, {x0, y, z}, {x1, y, z}, BarInfo{Role::kLongOther, 0, idx++, 4, on_jig ? 1 : 3, {}});
   }
   // Ties: corner bars at every square, mid bars at every diamond and at alternate squares.
   const TieSelector select = [](const Cage&, const std::vector<BarInfo>& info,
@@ -697,7 +728,11 @@ Cage GenerateRc2(const Rc2Params& p) {
     }
     return t;
   };
-  return Finalize(B, select, {L / 2, W / 2, W / 2});
+  if (on_jig) {
+    AddJigPosts(B, {p.jig_height_m, p.jig_post_clearance_m, p.jig_post_offset_m, p.jig_post_thickness_m},
+                "Rc2Params", x0, x1, W / 2, W);
+  }
+  return Finalize(B, select, {L / 2, W / 2, W / 2}, on_jig);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -738,18 +773,52 @@ Cage GenerateRc3(const Rc3Params& p) {
     return std::vector<GripSpec>{GripSpec{-1, at(x, r, kPi / 2 + a), (Vector3d(x, yc, zc) - at(x, r, kPi / 2 + a)).normalized(), false},
                                  GripSpec{-1, at(x, r, kPi / 2 - a), (Vector3d(x, yc, zc) - at(x, r, kPi / 2 - a)).normalized(), false}};
   };
-  int ri = 0;
+  // On the table: rings, hoops, verticals (threaded). On a jig (jig_height_m > 0, hoops only):
+  // the verticals first, held at their ends by the jig; then the rings (slid in along x inside
+  // them) and the hoops (slid on over them) together, from the middle outwards by their
+  // distance from the middle, so that each slides in from the nearer end past none in place.
+  // A ring's gripper reaches out between the verticals past the hoops, a hoop's in past the
+  // verticals: neither passes the other.
+  const bool on_jig = p.jig_height_m > 0;
+  Require(!(on_jig && p.helix), "Rc3Params.jig_height_m (a helix cannot be slid on)", p.jig_height_m);
+  const double h0 = p.hoop_end_distance_m, h1 = L - p.hoop_end_distance_m;
+  const std::vector<double> hoop_xs = Spread(h0, h1, CountFor(h1 - h0, p.hoop_spacing_max_m));
+  // On the jig a ring is not put in the plane of a hoop (rc3's middle ring lies in the middle
+  // hoop's plane: the gripper of the one slid in second would meet the other): each ring moves
+  // to the nearest midpoint between two hoops (at most half a hoop spacing).
+  std::vector<double> ring_xs;
   for (double x : p.ring_positions_m) {
     Require(x > 0 && x < L, "Rc3Params.ring_positions_m", x);
-    BarInfo bi{Role::kRing, 0, ri++, static_cast<int>(p.ring_positions_m.size()), 0, ring_grips(x, Rr)};
+    double best = x, best_d = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; on_jig && k + 1 < hoop_xs.size(); ++k) {
+      const double m = 0.5 * (hoop_xs[k] + hoop_xs[k + 1]);
+      if (std::abs(m - x) < best_d - 1e-12) {
+        best_d = std::abs(m - x);
+        best = m;
+      }
+    }
+    ring_xs.push_back(best);
+  }
+  // Jig stage of a closed bar at x: 10 + its rank among all rings and hoops by distance from the
+  // middle (then by x).
+  auto slide_stage = [&](double x) {
+    int rank = 0;
+    const auto key = [&](double y) { return std::make_pair(std::abs(y - L / 2), y); };
+    for (double y : ring_xs) rank += key(y) < key(x) ? 1 : 0;
+    for (double y : hoop_xs) rank += !p.helix && key(y) < key(x) ? 1 : 0;
+    return 10 + rank;
+  };
+  int ri = 0;
+  for (double x : ring_xs) {
+    const int stage = on_jig ? slide_stage(x) : 0;
+    BarInfo bi{Role::kRing, 0, ri++, static_cast<int>(ring_xs.size()), stage, ring_grips(x, Rr)};
     B.Add("C", ShapeKind::kHoop, dR, circle(x, Rr), Rr, bi);
   }
-  const double h0 = p.hoop_end_distance_m, h1 = L - p.hoop_end_distance_m;
   if (!p.helix) {
-    const int nh = CountFor(h1 - h0, p.hoop_spacing_max_m);
-    const std::vector<double> xs = Spread(h0, h1, nh);
+    const int nh = static_cast<int>(hoop_xs.size());
+    const std::vector<double>& xs = hoop_xs;
     for (int k = 0; k < nh; ++k) {
-      BarInfo bi{Role::kHoop, 0, k, nh, 1, ring_grips(xs[k], Rh)};
+      BarInfo bi{Role::kHoop, 0, k, nh, on_jig ? slide_stage(xs[k]) : 1, ring_grips(xs[k], Rh)};
       B.Add("B", ShapeKind::kHoop, dH, circle(xs[k], Rh), Rh, bi);
     }
   } else {
@@ -770,7 +839,7 @@ Cage GenerateRc3(const Rc3Params& p) {
   for (int k = 0; k < nv; ++k) {
     const double th = kPi / 2 + 2 * kPi * k / nv;
     B.AddStraight("A", dV, at(p.end_cover_m, Rv, th), at(L - p.end_cover_m, Rv, th),
-                  BarInfo{Role::kVertical, 0, k, nv, 2, {}});
+                  BarInfo{Role::kVertical, 0, k, nv, on_jig ? 0 : 2, {}});
   }
   // Ties: rings at every crossing; hoops at alternate verticals (a checkerboard along the
   // pile); the helix at alternate crossings along it.
@@ -792,7 +861,11 @@ Cage GenerateRc3(const Rc3Params& p) {
     for (std::size_t i = 0; i < helix.size(); i += 2) t[helix[i].second] = true;
     return t;
   };
-  return Finalize(B, select, {L / 2, yc, zc});
+  if (on_jig) {
+    AddJigPosts(B, {p.jig_height_m, p.jig_post_clearance_m, p.jig_post_offset_m, p.jig_post_thickness_m},
+                "Rc3Params", p.end_cover_m, L - p.end_cover_m, yc, D);
+  }
+  return Finalize(B, select, {L / 2, yc, zc}, on_jig);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1182,14 +1255,28 @@ Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
       p.helix = true;
       return GenerateRc3(p);
     }
+    if (variant == "jig") {
+      Rc3Params p;
+      p.jig_height_m = kRc3JigHeightM;
+      Cage cage = GenerateRc3(p);
+      cage.name = "rc3-jig";
+      return cage;
+    }
     throw std::invalid_argument("reference cage rc3 has no variant \"" + std::string(variant) +
-                                "\" (known: hoop, helix)");
+                                "\" (known: hoop, helix, jig)");
   }
   if (name == "rc1" && variant == "jig") {
     Rc1Params p;
     p.jig_height_m = kRc1JigHeightM;
     Cage cage = GenerateRc1(p);
     cage.name = "rc1-jig";
+    return cage;
+  }
+  if (name == "rc2" && variant == "jig") {
+    Rc2Params p;
+    p.jig_height_m = kRc2JigHeightM;
+    Cage cage = GenerateRc2(p);
+    cage.name = "rc2-jig";
     return cage;
   }
   if (!variant.empty()) {

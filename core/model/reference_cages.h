@@ -30,8 +30,10 @@ std::vector<std::string> GeneratedCageNames();
 bool IsGeneratedCageName(std::string_view name);
 
 // Generates reference cage `name` ("rc1" ... "rc6") with its default parameters. `variant` is
-// "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops), rc1 "jig"
-// (the beam built on a jig, named "rc1-jig": see Rc1Params::jig_height_m).
+// "" for the default; rc3 also accepts "helix" (one helix instead of the 31 hoops); rc1, rc2
+// and rc3 (hoops) accept "jig" (built on a jig that holds the straight bars at their ends, the
+// closed links or hoops slid on over them along x; named "rc1-jig", "rc2-jig", "rc3-jig": see
+// Rc1Params::jig_height_m; plan them with cells/beam-jig.json).
 // Throws std::invalid_argument naming the bad name or variant.
 Cage GenerateReferenceCage(std::string_view name, std::string_view variant = "");
 
@@ -71,8 +73,15 @@ struct Rc2Params {
   double level_end_distance_m = 0.050;
   double hook_tail_diameters = 10.0;
   double crossing_gap_m = kDefaultCrossingGapM;
+  // > 0 (variant "jig"): the column built on a jig as rc1's (Rc1Params::jig_height_m): the 8
+  // verticals held at their ends by two posts, the squares and diamonds slid on over them.
+  double jig_height_m = 0.0;
+  double jig_post_clearance_m = 0.10;
+  double jig_post_offset_m = 0.05;
+  double jig_post_thickness_m = 0.04;
 };
 Cage GenerateRc2(const Rc2Params& p = {});
+inline constexpr double kRc2JigHeightM = kRc1JigHeightM;
 
 // rc3 pile (lying, axis along x): 10 φ12 verticals on a circle, 31 φ6 hoops (or one helix),
 // 3 φ10 stiffening rings.
@@ -86,8 +95,16 @@ struct Rc3Params {
   double hoop_end_distance_m = 0.040;
   std::vector<double> ring_positions_m = {0.3, 1.5, 2.7};
   double crossing_gap_m = kDefaultCrossingGapM;
+  // > 0 (variant "jig", hoops only): the pile built on a jig as rc1's (Rc1Params::jig_height_m):
+  // the 10 verticals held at their ends by two posts, the rings slid in along x inside them,
+  // then the hoops slid on over them.
+  double jig_height_m = 0.0;
+  double jig_post_clearance_m = 0.10;
+  double jig_post_offset_m = 0.05;
+  double jig_post_thickness_m = 0.04;
 };
 Cage GenerateRc3(const Rc3Params& p = {});
+inline constexpr double kRc3JigHeightM = kRc1JigHeightM;
 
 // rc4 footing_pad: bottom mat φ10 @ <= 100, top mat φ8 @ <= 150, φ8 edge U-bars on 4 faces
 // (one per top-mat bar), 3 x 3 chairs.

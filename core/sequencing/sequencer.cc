@@ -38,6 +38,7 @@ const char* ToString(InfeasibilityKind kind) {
     case InfeasibilityKind::kNoPlaceConfiguration: return "no_place_configuration";
     case InfeasibilityKind::kNoTieConfiguration: return "no_tie_configuration";
     case InfeasibilityKind::kTooFewTies: return "too_few_ties";
+    case InfeasibilityKind::kEnclosedBar: return "enclosed_bar";
     case InfeasibilityKind::kBudgetExhausted: return "budget_exhausted";
     case InfeasibilityKind::kCancelled: return "cancelled";
   }
@@ -76,6 +77,47 @@ bool IsNotInstallableBarByBar(const model::Rebar& bar) {
   for (const Vector3d& p : c.points) box.extend(p);
   const double extent = box.sizes().maxCoeff();
   return TotalTurning(c) > 4.0 * M_PI && c.length() > 4.0 * extent;
+}
+
+std::vector<Enclosure> ClosedBarsAround(const model::Cage& cage, int straight) {
+  std::vector<Enclosure> out;
+  if (straight < 0 || straight >= static_cast<int>(cage.bars.size())) return out;
+  const model::Rebar& bar = cage.bars[static_cast<std::size_t>(straight)];
+  if (bar.shape != model::ShapeKind::kStraight) return out;
+  const std::vector<Vector3d> axis = bar.SampledCenterline_Cage().points;
+  if (axis.size() < 2) return out;
+  const Vector3d a = axis.front();
+  const double len = (axis.back() - a).norm();
+  if (len < 1e-9) return out;
+  const Vector3d d = (axis.back() - a) / len;
+  const Vector3d e1 = d.unitOrthogonal(), e2 = d.cross(e1);
+  const double cos_max_tilt = std::cos(25.0 * M_PI / 180.0);
+  for (std::size_t i = 0; i < cage.bars.size(); ++i) {
+    const model::Rebar& c = cage.bars[i];
+    if (c.shape != model::ShapeKind::kClosedLink && c.shape != model::ShapeKind::kHoop) continue;
+    const std::vector<Vector3d> pts = c.SampledCenterline_Cage().points;
+    if (pts.size() < 3) continue;
+    Vector3d mean = Vector3d::Zero();
+    for (const Vector3d& q : pts) mean += q;
+    mean /= static_cast<double>(pts.size());
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const Vector3d& q : pts) C += (q - mean) * (q - mean).transpose();
+    const Vector3d n = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvectors().col(0);
+    if (std::abs(n.dot(d)) < cos_max_tilt) continue;
+    const double t = n.dot(mean - a) / n.dot(d);
+    if (t <= 0.0 || t >= len) continue;
+    const Vector3d p = a + t * d;
+    double turning = 0.0;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      const Vector3d u = pts[k] - p, v = pts[(k + 1) % pts.size()] - p;
+      const Eigen::Vector2d qu(u.dot(e1), u.dot(e2)), qv(v.dot(e1), v.dot(e2));
+      if (qu.norm() < 1e-12 || qv.norm() < 1e-12) continue;
+      turning += std::atan2(qu.x() * qv.y() - qu.y() * qv.x(), qu.dot(qv));
+    }
+    if (std::abs(turning) > 1.5 * M_PI) out.push_back({static_cast<int>(i), t});
+  }
+  std::sort(out.begin(), out.end(), [](const Enclosure& x, const Enclosure& y) { return x.s_m < y.s_m; });
+  return out;
 }
 
 namespace {
@@ -155,6 +197,13 @@ class Sequencer {
  private:
   void Setup();
   bool HelixCheck();
+  // The order's precondition from enclosures alone (EnclosingClosedBars): a straight bar goes in
+  // before every closed bar round it, and each bar must be carried when it goes in (rests, or
+  // crosses min_ties_per_bar bars before it). Adding bars only adds support, so building up
+  // greedily under these two rules finds an order of them whenever one exists; when it gets
+  // stuck no installation order exists and the bars are reported (kEnclosedBar) with a jig
+  // suggested, before any search. Returns false then.
+  bool EnclosureCheck();
   void Fail(InfeasibilityKind kind, std::optional<int> bar, std::optional<TieId> tie,
             const std::string& message) {
     Infeasibility f;
@@ -242,6 +291,28 @@ class Sequencer {
   geometry::RandomGenerator root_rng_;
 
   std::vector<BarGeo> bars_;
+  // Per straight bar: the closed bars round it (ClosedBarsAround) and its grips' arc lengths;
+  // per closed bar: the straight bars it is round between their grips (they go in before it).
+  std::vector<std::vector<Enclosure>> around_;
+  std::vector<std::pair<double, double>> grip_s_;
+  std::vector<std::vector<int>> encloses_;
+  // True when the straight bar i can be threaded out with the bars of `present` in place.
+  bool Unenclosed(int i, const std::vector<char>& present, int* blocker) const {
+    const auto& list = around_[static_cast<std::size_t>(i)];
+    if (list.empty()) return true;
+    const auto [g0, g1] = grip_s_[static_cast<std::size_t>(i)];
+    bool below_only = true, above_only = true;
+    for (const Enclosure& e : list) {
+      if (!present[static_cast<std::size_t>(e.closed)]) continue;
+      if (e.s_m >= g0) below_only = false;
+      if (e.s_m <= g1) above_only = false;
+      if (!below_only && !above_only) {
+        if (blocker) *blocker = e.closed;
+        return false;
+      }
+    }
+    return true;
+  }
   std::vector<std::string> labels_;
   std::map<std::int64_t, int> index_;  // bar id -> cage index
   std::vector<model::Crossing> crossings_;
@@ -261,6 +332,8 @@ class Sequencer {
   Eigen::Vector2d cage_centre_xy_ = Eigen::Vector2d::Zero();
   double table_top_z_ = 0.0;
   double support_top_z_ = -1e9;
+  bool on_table_ = false;
+  std::vector<char> upright_;  // bent bars standing in a vertical plane: they rest on nothing
 };
 
 void Sequencer::Setup() {
@@ -345,7 +418,27 @@ void Sequencer::Setup() {
   // the table top; a cage raised on a jig of its own has no bar on the table.
   const bool on_table =
       global_low - table_top_z_ <= cell_.description().table.spacer_height_m + p_.table_spacer_play_m;
-  for (BarGeo& g : bars_) {
+  on_table_ = on_table;
+  // A bent bar standing in a vertical plane (a closed link, a hoop, a U on its leg) touches the
+  // table or a chair along one leg or at one point: it tips over out of its plane unless
+  // something holds it (rebar-domain.md §6, rc1: pre-placed stirrups "need a jig or holding
+  // robot"), so it does not rest.
+  upright_.assign(bars_.size(), 0);
+  for (std::size_t i = 0; i < bars_.size(); ++i) {
+    const BarGeo& g = bars_[i];
+    if (g.bar->shape == model::ShapeKind::kStraight || g.points_Cell.size() < 3) continue;
+    Vector3d mean = Vector3d::Zero();
+    for (const Vector3d& q : g.points_Cell) mean += q;
+    mean /= static_cast<double>(g.points_Cell.size());
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const Vector3d& q : g.points_Cell) C += (q - mean) * (q - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
+    const bool planar = eig.eigenvalues()(0) < 0.01 * eig.eigenvalues()(2);  // hook offsets aside
+    upright_[i] = planar && std::abs(eig.eigenvectors().col(0).z()) < 0.5 ? 1 : 0;
+  }
+  for (std::size_t gi = 0; gi < bars_.size(); ++gi) {
+    BarGeo& g = bars_[gi];
+    if (upright_[gi]) continue;
     if (on_table && g.low_z <= global_low + p_.rest_tolerance_m) {
       g.rests = true;
       g.rests_on = "table";
@@ -383,6 +476,23 @@ void Sequencer::Setup() {
     grips_[i] = std::move(gc.grips);
     grip_notes_.push_back(std::move(gc.notes));
     crossing_s_.push_back(std::move(s));
+  }
+  // Closed bars round straight bars.
+  around_.assign(bars_.size(), {});
+  grip_s_.assign(bars_.size(), {0.0, 0.0});
+  encloses_.assign(bars_.size(), {});
+  for (std::size_t i = 0; i < bars_.size(); ++i) {
+    if (bars_[i].bar->shape != model::ShapeKind::kStraight || grips_[i].size() != 2) continue;
+    around_[i] = ClosedBarsAround(cage_, static_cast<int>(i));
+    const auto& v = bars_[i].bar->centerline_Rebar.vertices;
+    const Vector3d d = (v.back() - v.front()).normalized();
+    double g0 = (grips_[i][0].X_RebarGrip.translation() - v.front()).dot(d);
+    double g1 = (grips_[i][1].X_RebarGrip.translation() - v.front()).dot(d);
+    if (g0 > g1) std::swap(g0, g1);
+    grip_s_[i] = {g0, g1};
+    for (const Enclosure& e : around_[i]) {
+      if (e.s_m > g0 && e.s_m < g1) encloses_[static_cast<std::size_t>(e.closed)].push_back(static_cast<int>(i));
+    }
   }
   // The placing robots' tools (their grippers are rigid with the bar while it is extracted).
   for (int r : {0, 2}) {
@@ -528,6 +638,79 @@ bool Sequencer::HelixCheck() {
     Fail(InfeasibilityKind::kNotBarByBar, static_cast<int>(i), std::nullopt, m.str());
   }
   return ok;
+}
+
+bool Sequencer::EnclosureCheck() {
+  const std::size_t n = bars_.size();
+  std::vector<char> in(n, 0);
+  std::vector<int> crossing_in(n, 0);  // crossings with bars already in
+  std::size_t placed = 0;
+  for (bool progress = true; progress;) {
+    progress = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (in[i]) continue;
+      if (!bars_[i].rests && crossing_in[i] < p_.min_ties_per_bar) continue;
+      if (std::any_of(encloses_[i].begin(), encloses_[i].end(), [&](int x) { return !in[static_cast<std::size_t>(x)]; })) {
+        continue;
+      }
+      in[i] = 1;
+      ++placed;
+      progress = true;
+      for (std::size_t k : bars_[i].crossings) {
+        const model::Crossing& x = crossings_[k];
+        ++crossing_in[static_cast<std::size_t>(index_.at((x.bar_a == bars_[i].bar->id ? x.bar_b : x.bar_a).value()))];
+      }
+    }
+  }
+  if (placed == n) return true;
+  auto names = [&](const std::vector<int>& list) {
+    std::ostringstream m;
+    for (std::size_t k = 0; k < list.size() && k < 3; ++k) m << (k ? ", " : "") << bars_[static_cast<std::size_t>(list[k])].bar->label();
+    if (list.size() > 3) m << ", ... (" << list.size() << " in all)";
+    return m.str();
+  };
+  const std::string jig =
+      (cage_.name == "rc1" || cage_.name == "rc2" || cage_.name == "rc3")
+          ? "`rebarcell cage generate " + cage_.name + " --variant jig`, planned with --cell cells/beam-jig.json"
+          : "as rc1's: `rebarcell cage generate rc1 --variant jig`";
+  std::vector<int> upright, left;
+  int stuck_straight = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (in[i]) continue;
+    left.push_back(static_cast<int>(i));
+    if (upright_[i]) upright.push_back(static_cast<int>(i));
+    std::vector<int> between;
+    for (const Enclosure& e : around_[i]) {
+      if (e.s_m > grip_s_[i].first && e.s_m < grip_s_[i].second) between.push_back(e.closed);
+    }
+    if (between.empty()) continue;
+    ++stuck_straight;
+    std::ostringstream m;
+    m << Label(static_cast<int>(i)) << " passes between its grips through " << between.size() << " closed bar(s) ("
+      << names(between) << "): its grippers cannot be threaded through them, so it must be in place before all of "
+      << "them; but nothing carries it then: it rests on "
+      << (bars_[i].rests_on.empty() ? std::string("nothing (neither the table, a support nor jig holders)") : bars_[i].rests_on)
+      << " and crosses " << crossing_in[i] << " bar(s) that can be in place before them (needs " << p_.min_ties_per_bar
+      << "). Build it on a jig that holds the straight bars at their ends while the links are slid on over them ("
+      << jig << ").";
+    Fail(InfeasibilityKind::kEnclosedBar, static_cast<int>(i), std::nullopt, m.str());
+  }
+  std::ostringstream m;
+  m << "no installation order: only " << placed << " of " << n << " bars can go in carried by what is in place "
+    << "(resting, or crossing " << p_.min_ties_per_bar << " bars placed before) with every straight bar before "
+    << "the closed links or hoops round it between its grips";
+  if (!upright.empty()) {
+    m << "; " << names(upright) << " stand upright on " << (on_table_ ? "the table" : "a support")
+      << " and would tip over unless held, so they carry nothing";
+  }
+  if (stuck_straight > 0) {
+    m << "; " << stuck_straight << " straight bar(s) would have to be threaded through closed bars by their "
+      << "grippers (listed). Build it on a jig that holds the straight bars at their ends (" << jig << ").";
+  } else {
+    m << "; carried by nothing placed before them: " << names(left) << ".";
+  }
+  Fail(InfeasibilityKind::kEnclosedBar, std::nullopt, std::nullopt, m.str());
+  return false;
 }
 
 Extraction Sequencer::Extract(int i, const std::vector<char>& present) {
@@ -744,6 +927,14 @@ std::vector<int> Sequencer::SearchOrder() {
     Frame& f = frames.back();
     int chosen = -1;
     auto try_bar = [&](int c, bool use_cache) -> bool {
+      // A straight bar comes out only when the closed bars round it still in place all lie on
+      // one side beyond its grips (ClosedBarsAround).
+      if (int x = -1; !Unenclosed(c, present, &x)) {
+        ++out_.stats.enclosure_skips;
+        why[c] = Label(c) + " passes through " + Label(x) + " and others still in place on both sides of its grips "
+                 "or between them: its grippers cannot be threaded through them";
+        return false;
+      }
       if (!SelfSupported(c, [&] {
             std::vector<char> before = present;
             before[static_cast<std::size_t>(c)] = 0;
@@ -1216,6 +1407,7 @@ void Sequencer::PlanInstructions(const std::vector<int>& order,
 void Sequencer::Generate() {
   Setup();
   if (!HelixCheck()) return;
+  if (!EnclosureCheck()) return;
   const std::vector<int> order = SearchOrder();
   if (order.empty()) return;
   const std::vector<std::vector<TieDraft>> drafts = DraftTies(order);

@@ -80,6 +80,8 @@ enum class InfeasibilityKind {
   kNoPlaceConfiguration, // the placing robots cannot hold the bar at its grips in its place
   kNoTieConfiguration,   // the tying robot cannot reach a tie (also after the allowed releases)
   kTooFewTies,           // a bar with fewer ties to earlier bars than needed
+  kEnclosedBar,          // a straight bar threaded through closed links / hoops with nothing
+                         // to carry it before them (no order exists; found before the search)
   kBudgetExhausted,      // the order search ran out of backtracks / oracle calls
   kCancelled,
 };
@@ -117,6 +119,7 @@ struct SequenceStats {
   int transport_failures = 0;    // out of the cage, but the way on to the fixture is blocked
   int backtracks = 0;            // bars put back after a dead end of the order search
   int support_rejections = 0;    // candidates skipped by the support rules
+  int enclosure_skips = 0;       // candidates skipped: a closed bar round them still in place
   std::int64_t collision_checks = 0;
   std::int64_t place_samples = 0;
   std::int64_t tie_samples = 0;
@@ -142,7 +145,10 @@ struct SequenceResult {
 // Generates the sequence of scene.cage from its geometry (the cage's own supplementary data, if
 // any, is ignored). Thread-safe: reads `scene`; makes its own collision::QueryContext. Never
 // throws for an infeasible cage: a helix is reported as kNotBarByBar naming it (with the hoop
-// variant and a pre-formed fixture suggested) before any search; a cage the search cannot
+// variant and a pre-formed fixture suggested) before any search; so is a straight bar that
+// passes through closed links or hoops between its grips (its grippers cannot be threaded
+// through them, so it must go in before all of them) but that nothing carries before them, as
+// kEnclosedBar naming it (with a jig suggested; ClosedBarsAround); a cage the search cannot
 // order within its budgets as kBudgetExhausted naming the bars that could not be removed and why.
 SequenceResult GenerateSequence(const planning::PlanningScene& scene, const SequencerParams& params,
                                 const planning::StopToken& stop = {});
@@ -163,5 +169,24 @@ SequenceResult CheckSequence(const planning::PlanningScene& scene,
 // so closed links with hooks, ~2.5π, stay installable) with a developed length over 4 times its
 // largest extent.
 bool IsNotInstallableBarByBar(const model::Rebar& bar);
+
+// A closed bar round a straight one: the closed bar (cage index) and where its loop meets the
+// straight bar's axis (arc length from the straight bar's first vertex, metres).
+struct Enclosure {
+  int closed = -1;
+  double s_m = 0.0;
+};
+
+// The closed bars (ShapeKind::kClosedLink, kHoop) of `cage` whose loop winds round the axis of
+// the straight bar `straight` (cage index), in order along it. A loop counts when its plane is
+// within 25° of perpendicular to the bar, it meets the bar's axis within the bar's length, and
+// its centreline, closed by the segment from its last point to its first, winds round that
+// point (|winding| > 3/4 turn). Pure; thread-safe.
+// What follows for the order (the grippers are rigid with the bar and fit through no loop): the
+// straight bar can be threaded out along +axis only when every loop still in place lies before
+// its first grip (s < s of that grip), along -axis only when every one lies beyond its second
+// grip; so a loop between its grips must come after it, and loops on both sides cannot all
+// come before it.
+std::vector<Enclosure> ClosedBarsAround(const model::Cage& cage, int straight);
 
 }  // namespace rebarcell::sequencing

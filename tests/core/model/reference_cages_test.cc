@@ -21,9 +21,9 @@ struct Named {
   std::string variant;
 };
 // The six reference cages (rc1 and rc3 in both variants) and the generated demo mat `mini`.
-const std::vector<Named> kAll = {{"rc1", ""}, {"rc1", "jig"}, {"rc2", ""}, {"rc3", ""},
-                                 {"rc3", "helix"}, {"rc4", ""}, {"rc5", ""}, {"rc6", ""},
-                                 {"mini", ""}};
+const std::vector<Named> kAll = {{"rc1", ""},      {"rc1", "jig"}, {"rc2", ""},  {"rc2", "jig"},
+                                 {"rc3", ""},      {"rc3", "jig"}, {"rc3", "helix"}, {"rc4", ""},
+                                 {"rc5", ""},      {"rc6", ""},    {"mini", ""}};
 
 std::string Label(const Named& n) { return n.variant.empty() ? n.name : n.name + "-" + n.variant; }
 
@@ -65,6 +65,10 @@ TEST(ReferenceCagesTest, NamesAndErrors) {
   EXPECT_THROW(GenerateReferenceCage("rc3", "spiral"), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc6", "helix"), std::invalid_argument);
   EXPECT_THROW(GenerateReferenceCage("rc4", "jig"), std::invalid_argument);
+  Rc3Params helix_on_jig;
+  helix_on_jig.helix = true;
+  helix_on_jig.jig_height_m = kRc3JigHeightM;
+  EXPECT_THROW(GenerateRc3(helix_on_jig), std::invalid_argument);
   try {
     GenerateReferenceCage("nope");
     FAIL();
@@ -110,7 +114,7 @@ TEST(ReferenceCagesTest, Rc6HasTheSeedScale) {
 }
 
 TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
-  const std::map<std::string, std::size_t> expect = {{"rc1", 30}, {"rc1-jig", 30}, {"rc2", 58}, {"rc3", 44},
+  const std::map<std::string, std::size_t> expect = {{"rc1", 30}, {"rc1-jig", 30}, {"rc2", 58}, {"rc2-jig", 58}, {"rc3", 44}, {"rc3-jig", 44},
                                                      {"rc3-helix", 14}, {"rc4", 98}, {"rc5", 92},
                                                      {"rc6", 224}, {"mini", 7}};
   for (const auto& n : kAll) EXPECT_EQ(Get(n).bars.size(), expect.at(Label(n))) << Label(n);
@@ -128,7 +132,7 @@ TEST(ReferenceCagesTest, BarCountsOfEveryCage) {
 // tied on their top leg only, 3 crossings on the B-closing ones: 1 186, not the notes' 1 260,
 // see docs/decisions.md).
 TEST(ReferenceCagesTest, TieCountsMatchTheNotes) {
-  const std::map<std::string, std::size_t> expect = {{"rc1", 139}, {"rc1-jig", 139}, {"rc2", 252}, {"rc3", 185},
+  const std::map<std::string, std::size_t> expect = {{"rc1", 139}, {"rc1-jig", 139}, {"rc2", 252}, {"rc2-jig", 252}, {"rc3", 185}, {"rc3-jig", 185},
                                                      {"rc3-helix", 180}, {"rc4", 327}, {"rc5", 284},
                                                      {"rc6", 1186}, {"mini", 11}};
   for (const auto& n : kAll) {
@@ -285,9 +289,9 @@ TEST(ReferenceCagesTest, EveryTieIsWhereItsTwoBarsCross) {
       const bool straight = a->shape == ShapeKind::kStraight && b->shape == ShapeKind::kStraight;
       EXPECT_LT(sa, straight ? 1e-9 : 0.3) << Label(n) << " tie " << t.id.value();
       EXPECT_LT(sb, straight ? 1e-9 : 0.3) << Label(n) << " tie " << t.id.value();
-      // Approach from above on mats (horizontal bar planes): z points down. (rc1 on its jig is
-      // open below: Rc1JigRaisesTheBeamOnPostsAndTiesTheBottomFromBelow.)
-      if (std::abs(z.z()) > 0.5 && Label(n) != "rc1-jig") {
+      // Approach from above on mats (horizontal bar planes): z points down. (A cage on its jig
+      // is open below: Rc1JigRaisesTheBeamOnPostsAndTiesTheBottomFromBelow.)
+      if (std::abs(z.z()) > 0.5 && n.variant != "jig") {
         EXPECT_LT(z.z(), 0.0) << Label(n) << " tie " << t.id.value();
       }
     }
@@ -621,6 +625,95 @@ TEST(ReferenceCagesTest, Rc1JigRaisesTheBeamOnPostsAndTiesTheBottomFromBelow) {
   }
   // 21 stirrups x 2 bottom corners, 11 x 2 bottom middle bars.
   EXPECT_EQ(from_below, 21 * 2 + 11 * 2);
+}
+
+// rc2 and rc3 (hoops) on a jig, as rc1's (issue 7: their straight bars cannot be threaded
+// through closed links or hoops by two rigid grippers, so they are held at their ends first):
+// the same bars at the same places and the same ties as on the table, two posts beyond the bar
+// ends clear below the cage, every straight bar installed before every closed one, the links
+// from the middle outwards, and every tie approached from outside the cage.
+TEST(ReferenceCagesTest, Rc2AndRc3JigsHoldTheStraightBarsAndSlideTheLinksOn) {
+  for (const std::string name : {"rc2", "rc3"}) {
+    SCOPED_TRACE(name);
+    const Cage& table = Get({name, ""});
+    const Cage& jig = Get({name, "jig"});
+    EXPECT_EQ(jig.name, name + "-jig");
+    ASSERT_EQ(jig.bars.size(), table.bars.size());
+    for (std::size_t i = 0; i < jig.bars.size(); ++i) {
+      EXPECT_EQ(jig.bars[i].mark, table.bars[i].mark);
+      const auto a = jig.bars[i].SampledCenterline_Cage().points, b = table.bars[i].SampledCenterline_Cage().points;
+      ASSERT_EQ(a.size(), b.size());
+      // rc3's rings move to the nearest midpoint between two hoops (at most half a spacing).
+      const bool ring = name == "rc3" && jig.bars[i].group == "C";
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        if (ring) {
+          EXPECT_LE(std::abs(a[k].x() - b[k].x()), 0.05) << jig.bars[i].mark;
+          EXPECT_EQ(a[k].tail<2>(), b[k].tail<2>()) << jig.bars[i].mark;
+        } else {
+          EXPECT_EQ(a[k], b[k]) << jig.bars[i].mark;
+        }
+      }
+    }
+    if (name == "rc3") {
+      // No ring in the plane of a hoop: a hoop spacing is 97 mm.
+      for (const Rebar& r : jig.bars) {
+        if (r.group != "C") continue;
+        for (const Rebar& h : jig.bars) {
+          if (h.group != "B") continue;
+          EXPECT_GT(std::abs(r.SampledCenterline_Cage().points.front().x() - h.SampledCenterline_Cage().points.front().x()), 0.045)
+              << r.mark << " " << h.mark;
+        }
+      }
+    }
+    ASSERT_EQ(jig.supplementary->ties.size(), table.supplementary->ties.size());
+    const Box bars = BarsBox(jig);
+    double straight_x0 = 1e9, straight_x1 = -1e9;
+    for (const Rebar& b : jig.bars) {
+      if (b.shape != ShapeKind::kStraight) continue;
+      for (const Vector3d& p : b.SampledCenterline_Cage().points) {
+        straight_x0 = std::min(straight_x0, p.x());
+        straight_x1 = std::max(straight_x1, p.x());
+      }
+    }
+    std::size_t posts = 0;
+    for (const Support& s : jig.supports) {
+      if (s.name.rfind("jig-post-", 0) != 0) continue;
+      ++posts;
+      const Vector3d c = s.X_CageSupport.translation(), h = 0.5 * s.size_m;
+      EXPECT_TRUE(c.x() + h.x() < straight_x0 || c.x() - h.x() > straight_x1) << s.name;
+      EXPECT_NEAR(std::min(std::abs(c.x() - h.x() - straight_x1), std::abs(c.x() + h.x() - straight_x0)), 0.05, 1e-9);
+      EXPECT_NEAR(c.z() + h.z(), bars.lo.z() - 0.10, 1e-9) << s.name;
+      EXPECT_NEAR(c.z() - h.z(), bars.lo.z() - kRc1JigHeightM, 1e-9) << s.name;
+      EXPECT_LE(c.y() - h.y(), bars.lo.y() + 1e-9) << s.name;
+      EXPECT_GE(c.y() + h.y(), bars.hi.y() - 1e-9) << s.name;
+    }
+    EXPECT_EQ(posts, 2u);
+    EXPECT_EQ(jig.supports.size(), table.supports.size() + 2);
+    // Order: straight bars, then the closed links (and rc3's rings) from the middle out.
+    const auto& order = jig.supplementary->installation_order;
+    bool closed_started = false;
+    double first_closed_x = -1;
+    for (const RebarId id : order) {
+      const Rebar& b = *jig.FindBar(id);
+      if (b.shape == ShapeKind::kStraight) {
+        EXPECT_FALSE(closed_started) << b.mark;
+      } else {
+        if (!closed_started) first_closed_x = b.SampledCenterline_Cage().points.front().x();
+        closed_started = true;
+      }
+    }
+    EXPECT_NEAR(first_closed_x, 0.5 * (bars.lo.x() + bars.hi.x()), 0.1);
+    const Vector3d centre = 0.5 * (bars.lo + bars.hi);
+    int from_below = 0;
+    for (const TiePoint& t : jig.supplementary->ties) {
+      const Vector3d p = t.X_CageTie.translation(), approach = t.X_CageTie.rotation().col(2);
+      Vector3d out = p - centre;
+      out.x() = 0;
+      EXPECT_LT(approach.dot(out), 1e-9) << "tie #" << t.id.value();
+      if (approach.z() > 0.5) ++from_below;
+    }
+    EXPECT_GT(from_below, 0);
+  }
 }
 
 }  // namespace

@@ -113,30 +113,145 @@ TEST_P(GeneratedSequenceTest, EveryBarIsOrderedGrippedAndTied) {
   EXPECT_EQ(r.stats.oracle_calls - r.stats.extraction_failures, static_cast<int>(scene.cage.bars.size()) + r.stats.backtracks);
 }
 
-// rc1 on its jig: generated_plan_test.cc (beam-jig cell). rc1 on the table, rc2 and rc3 (hoops)
-// have no order a cell with two rigid grippers can build: their straight bars would have to be
-// threaded through closed links or hoops (below).
+// rc1 on its jig: generated_plan_test.cc (beam-jig cell); rc2 and rc3 on theirs: below. On the
+// table rc1, rc2 and rc3 (hoops) have no order a cell with two rigid grippers can build (below).
 INSTANTIATE_TEST_SUITE_P(ReferenceCages, GeneratedSequenceTest, ::testing::Values("rc4", "rc5", "rc6"));
 
-// rc1 lying on the table: the stirrups rest on it, the longitudinal bars rest on nothing (no
-// jig holds them), so they go in after the stirrups, threaded through them, which their grippers
-// cannot do. The search says so and names a bar that cannot leave (small budgets: the answer
-// does not change with more).
-TEST(SequencerTest, Rc1OnTheTableHasNoOrderItsGrippersCanBuild) {
-  const planning::PlanningScene& scene = Scene("rc1");
-  SequencerParams params;
-  params.check_reachability = false;
-  params.max_backtracks = 20;
-  params.max_oracle_calls_per_bar = 5;
-  const SequenceResult r = GenerateSequence(scene, params);
+// The closed bars round each straight bar (ClosedBarsAround): rc1's 21 stirrups round each of
+// its 9 longitudinal bars; rc2's 25 squares round every vertical, its 25 diamonds round the 4
+// mid-face ones only; rc3's 31 hoops round every vertical, its rings (inside them) round none;
+// nothing in rc4 (U-bars are open).
+TEST(SequencerTest, ClosedBarsAroundFindsTheLinksRoundEachStraightBar) {
+  for (const auto& [name, variant] : std::vector<std::pair<std::string, std::string>>{
+           {"rc1", ""}, {"rc2", ""}, {"rc3", ""}, {"rc4", ""}}) {
+    const model::Cage cage = model::GenerateReferenceCage(name, variant);
+    for (std::size_t i = 0; i < cage.bars.size(); ++i) {
+      const model::Rebar& b = cage.bars[i];
+      const std::vector<Enclosure> around = ClosedBarsAround(cage, static_cast<int>(i));
+      if (b.shape != model::ShapeKind::kStraight) {
+        EXPECT_TRUE(around.empty()) << name << " " << b.label();
+        continue;
+      }
+      std::size_t expected = 0;
+      if (name == "rc1") expected = 21;
+      if (name == "rc2") expected = b.label() <= "A-4" ? 25 : 50;  // A-1..A-4 corners, A-5..A-8 mid-face
+      if (name == "rc3") expected = 31;
+      EXPECT_EQ(around.size(), expected) << name << " " << b.label();
+      for (std::size_t k = 0; k < around.size(); ++k) {
+        const model::Rebar& c = cage.bars[static_cast<std::size_t>(around[k].closed)];
+        EXPECT_TRUE(c.shape == model::ShapeKind::kClosedLink || c.shape == model::ShapeKind::kHoop) << c.label();
+        if (name == "rc3") {
+          EXPECT_EQ(c.group, "B") << c.label();  // hoops, not the rings
+        }
+        EXPECT_GT(around[k].s_m, 0.0);
+        EXPECT_LT(around[k].s_m, b.length_m());
+        if (k > 0) {
+          EXPECT_GE(around[k].s_m, around[k - 1].s_m);
+        }
+        // Where the loop meets the axis: the closed bar's own x (the bars run along x).
+        EXPECT_NEAR(around[k].s_m + b.SampledCenterline_Cage().points.front().x(),
+                    c.SampledCenterline_Cage().points[1].x(), 0.02)
+            << name << " " << b.label() << " " << c.label();
+      }
+    }
+  }
+}
+
+// On the table rc1, rc2 and rc3 (hoops) have no order: their closed links and hoops stand upright
+// and would tip over (they rest on nothing), and their straight bars would have to be threaded
+// through them by their grippers, so nothing can go in first. The answer comes before any
+// search (no extraction check), names every straight bar and the closed bars round it, and
+// suggests the cage's jig variant.
+class NoOrderOnTheTableTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(NoOrderOnTheTableTest, IsReportedBeforeAnySearchNamingTheBarsAndTheJig) {
+  const planning::PlanningScene& scene = Scene(GetParam());
+  const SequenceResult r = GenerateSequence(scene, {});
   EXPECT_FALSE(r.ok());
   EXPECT_TRUE(r.sequence.installation_order.empty());
-  bool budget = false, named = false;
+  EXPECT_EQ(r.stats.oracle_calls, 0);
+  EXPECT_EQ(r.stats.backtracks, 0);
+  const std::string jig = std::string("rebarcell cage generate ") + GetParam() + " --variant jig";
+  std::set<std::int64_t> named;
+  bool summary = false;
   for (const Infeasibility& f : r.infeasible) {
-    budget = budget || f.kind == InfeasibilityKind::kBudgetExhausted;
-    if (f.kind == InfeasibilityKind::kExtractionBlocked && f.bar) named = true;
+    EXPECT_EQ(f.kind, InfeasibilityKind::kEnclosedBar) << f.message;
+    EXPECT_NE(f.message.find(jig), std::string::npos) << f.message;
+    if (!f.bar) {
+      summary = true;
+      EXPECT_NE(f.message.find("no installation order"), std::string::npos) << f.message;
+      EXPECT_NE(f.message.find("tip over"), std::string::npos) << f.message;
+      continue;
+    }
+    const model::Rebar& bar = *scene.cage.FindBar(*f.bar);
+    EXPECT_EQ(bar.shape, model::ShapeKind::kStraight) << bar.label();
+    EXPECT_NE(f.message.find("bar " + bar.label() + " passes between its grips through"), std::string::npos) << f.message;
+    named.insert(f.bar->value());
   }
-  EXPECT_TRUE(budget);
+  EXPECT_TRUE(summary);
+  std::size_t straight = 0;
+  for (const model::Rebar& b : scene.cage.bars) straight += b.shape == model::ShapeKind::kStraight ? 1 : 0;
+  EXPECT_EQ(named.size(), straight);
+}
+
+INSTANTIATE_TEST_SUITE_P(ReferenceCages, NoOrderOnTheTableTest, ::testing::Values("rc1", "rc2", "rc3"));
+
+// rc2 and rc3 (hoops) on their jigs (issue 7): the straight bars held at their ends go in first,
+// with no ties; then every closed link, hoop and ring slid on over them (or, rings, in along x
+// inside them), each tied to at least 2 of them; the whole sequence as every generated one.
+class JigSequenceTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(JigSequenceTest, StraightBarsHeldByTheJigFirstThenTheClosedBarsSlidOn) {
+  const planning::PlanningScene& scene = testing::JigScene(GetParam());
+  SequencerParams params;
+  const SequenceResult r = GenerateSequence(scene, params);
+  ExpectCompleteSequence(scene.cage, r, params.min_ties_per_bar);
+  EXPECT_EQ(r.stats.backtracks, 0);
+  bool closed_started = false;
+  for (const BarSequenceReport& b : r.bars) {
+    const model::Rebar& bar = *scene.cage.FindBar(b.bar);
+    if (bar.shape == model::ShapeKind::kStraight) {
+      EXPECT_FALSE(closed_started) << b.label << " after a closed bar: it would be threaded through it";
+      EXPECT_TRUE(b.rests) << b.label;
+      EXPECT_NE(b.rests_on.find("jig holders"), std::string::npos) << b.label << ": " << b.rests_on;
+      EXPECT_EQ(b.ties, 0) << b.label;
+    } else {
+      closed_started = true;
+      EXPECT_FALSE(b.rests) << b.label << " rests on " << b.rests_on;
+      EXPECT_GE(b.ties, 2) << b.label;
+    }
+  }
+  // The supplied (hand-made) data of the jig variant pass the check too.
+  const model::Cage full = model::GenerateReferenceCage(GetParam(), "jig");
+  params.check_reachability = false;
+  const SequenceResult check = CheckSequence(scene, *full.supplementary, params);
+  EXPECT_TRUE(check.ok()) << (check.infeasible.empty() ? "" : check.infeasible.front().message);
+}
+
+INSTANTIATE_TEST_SUITE_P(ReferenceCages, JigSequenceTest, ::testing::Values("rc2", "rc3"));
+
+// A wrong supplied order on a jig: a closed link put before the straight bars it is slid on
+// over is rejected naming it (it crosses nothing placed before it).
+TEST(SequencerTest, LinkBeforeTheBarsOnAJigIsRejectedWithTheBarNamed) {
+  const planning::PlanningScene& scene = testing::JigScene("rc2");
+  model::SupplementaryData wrong = *model::GenerateReferenceCage("rc2", "jig").supplementary;
+  const auto first_closed = std::find_if(wrong.installation_order.begin(), wrong.installation_order.end(),
+                                         [&](model::RebarId id) { return scene.cage.FindBar(id)->shape != model::ShapeKind::kStraight; });
+  ASSERT_NE(first_closed, wrong.installation_order.end());
+  const model::RebarId link = *first_closed;
+  wrong.installation_order.erase(first_closed);
+  wrong.installation_order.insert(wrong.installation_order.begin(), link);
+  SequencerParams params;
+  params.check_reachability = false;
+  const SequenceResult r = CheckSequence(scene, wrong, params);
+  EXPECT_FALSE(r.ok());
+  bool named = false;
+  for (const Infeasibility& f : r.infeasible) {
+    if (f.bar == link && f.kind == InfeasibilityKind::kUnsupported) {
+      named = true;
+      EXPECT_NE(f.message.find("bar " + scene.cage.FindBar(link)->label() + " "), std::string::npos) << f.message;
+    }
+  }
   EXPECT_TRUE(named);
 }
 

@@ -35,4 +35,21 @@ inline const planning::PlanningScene& Scene(const std::string& name, const std::
   return *s;
 }
 
+// Reference cage `name` ("rc1", "rc2", "rc3") on its jig (variant "jig") in cells/beam-jig.json,
+// the cell it is planned in, with its supplementary data stripped.
+inline const planning::PlanningScene& JigScene(const std::string& name) {
+  static std::mutex mu;
+  static std::map<std::string, std::unique_ptr<planning::PlanningScene>> scenes;
+  static const std::shared_ptr<const kinematics::CellModel> cell = std::make_shared<const kinematics::CellModel>(
+      formats::LoadCellModel(std::string(REBARCELL_SOURCE_DIR) + "/cells/beam-jig.json"));
+  std::lock_guard<std::mutex> lock(mu);
+  auto& s = scenes[name];
+  if (!s) {
+    model::Cage cage = model::GenerateReferenceCage(name, "jig");
+    cage.supplementary.reset();
+    s = std::make_unique<planning::PlanningScene>(planning::MakePlanningScene(cell, std::move(cage)));
+  }
+  return *s;
+}
+
 }  // namespace rebarcell::sequencing::testing
