@@ -151,13 +151,13 @@ GripChoice ChooseGrips(const model::Rebar& bar, const std::vector<double>& cross
       targets.push_back({l.s0 + 0.22 * l.length(), l.s0 + end_margin, l.s1 - end_margin, true});
       targets.push_back({l.s0 + 0.78 * l.length(), l.s0 + end_margin, l.s1 - end_margin, true});
     } else {
-      // No straight leg (hoop, ring): either side of the highest point, 0.11 L away.
+      // No straight leg (hoop, ring): either side of the highest point, loop_grip_fraction L away.
       std::size_t top = 0;
       for (std::size_t i = 1; i < c.points.size(); ++i) {
         if (c.points[i].z() > c.points[top].z() + 1e-9) top = i;
       }
       const double s_top = c.s[top];
-      for (double ds : {-0.11 * L, 0.11 * L}) {
+      for (double ds : {-o.loop_grip_fraction * L, o.loop_grip_fraction * L}) {
         double s = s_top + ds;
         if (s < 0) s += L;
         if (s > L) s -= L;

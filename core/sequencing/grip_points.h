@@ -31,6 +31,9 @@ struct GripOptions {
   // one with the smaller y. (A closed link's two legs are a hook offset, 3.5 mm on rc1, apart
   // along x; by x alone, links with mirrored hooks gave robot 0 the other leg.)
   double same_x_m = 0.05;
+  // Bars without straight legs (hoops, rings): each grip this fraction of the developed length
+  // either side of the highest point.
+  double loop_grip_fraction = 0.25;
 };
 
 // What ChooseGrips returns: two grips (in order robot 0, robot 2: robot 0 gets the grip with the
