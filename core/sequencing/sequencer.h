@@ -46,7 +46,8 @@ struct SequencerParams {
   int min_ties_per_bar = 2;
   // A bar rests on the table when its lowest surface point is within this of the lowest bar
   // surface point of the cage and the cage lies on the table (below), and on a support when
-  // within this of the support's top face.
+  // within this of the support's top face. A bent bar standing in a vertical plane (closed
+  // link, hoop, U on its leg) never rests: it would tip over unless held.
   double rest_tolerance_m = 0.003;
   // The cage lies on the table (on spacers) when its lowest bar surface is at most the cell's
   // spacer height plus this above the table top. A cage raised on supports of its own (a beam
