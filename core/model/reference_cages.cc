@@ -1247,6 +1247,19 @@ bool IsGeneratedCageName(std::string_view name) {
   return std::find(names.begin(), names.end(), name) != names.end();
 }
 
+namespace {
+// The variant "jig" of a cage whose parameters have jig_height_m: generated at that height,
+// named `name`.
+template <typename Params>
+Cage OnJig(Cage (*generate)(const Params&), double height_m, const char* name) {
+  Params p;
+  p.jig_height_m = height_m;
+  Cage cage = generate(p);
+  cage.name = name;
+  return cage;
+}
+}  // namespace
+
 Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
   if (name == "rc3") {
     if (variant.empty() || variant == "hoop") return GenerateRc3({});
@@ -1255,30 +1268,12 @@ Cage GenerateReferenceCage(std::string_view name, std::string_view variant) {
       p.helix = true;
       return GenerateRc3(p);
     }
-    if (variant == "jig") {
-      Rc3Params p;
-      p.jig_height_m = kRc3JigHeightM;
-      Cage cage = GenerateRc3(p);
-      cage.name = "rc3-jig";
-      return cage;
-    }
+    if (variant == "jig") return OnJig(GenerateRc3, kRc3JigHeightM, "rc3-jig");
     throw std::invalid_argument("reference cage rc3 has no variant \"" + std::string(variant) +
                                 "\" (known: hoop, helix, jig)");
   }
-  if (name == "rc1" && variant == "jig") {
-    Rc1Params p;
-    p.jig_height_m = kRc1JigHeightM;
-    Cage cage = GenerateRc1(p);
-    cage.name = "rc1-jig";
-    return cage;
-  }
-  if (name == "rc2" && variant == "jig") {
-    Rc2Params p;
-    p.jig_height_m = kRc2JigHeightM;
-    Cage cage = GenerateRc2(p);
-    cage.name = "rc2-jig";
-    return cage;
-  }
+  if (name == "rc1" && variant == "jig") return OnJig(GenerateRc1, kRc1JigHeightM, "rc1-jig");
+  if (name == "rc2" && variant == "jig") return OnJig(GenerateRc2, kRc2JigHeightM, "rc2-jig");
   if (!variant.empty()) {
     throw std::invalid_argument("reference cage " + std::string(name) + " has no variant \"" +
                                 std::string(variant) + "\"");
