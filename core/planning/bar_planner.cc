@@ -1,6 +1,7 @@
 #include "core/planning/bar_planner.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
@@ -90,6 +91,9 @@ class Planner {
   bool PlanFixtureAndHome();
   bool TyingRobotHome();
 
+  // The rebar path (§5.1) of rebar_task_ with the bar ending at X_CellBar_fixture; its
+  // collision checks counted.
+  RebarPath PlanRebarPathTo(const RigidTransform& X_CellBar_fixture);
   // Fails the plan (returns false so callers can `return Fail(...)`).
   bool Fail(PlanStatus status, const std::string& what, const CellQ* q = nullptr);
   bool Cancelled() {
@@ -203,6 +207,12 @@ class Planner {
                                     const RigidTransform& X_grip_now,
                                     const RigidTransform& X_grip_next,
                                     const Eigen::Vector3d& g_follow) const;
+  // The guided transport pass's goal: gantry positions of the placing robots (in g, by robot)
+  // with their arms on the grips of the bar at X_above (above the fixture) valid, and the same
+  // arms lowered with the bar to X_fixture valid. From TransportParams::guide_samples gantry
+  // draws per robot; false when none is valid.
+  bool FindTransportGuide(const RigidTransform& X_above, const RigidTransform& X_fixture,
+                          const Waypoint& from, Eigen::Vector3d* g);
   // Both grippers back from the bar in the fixture along -tool z, from `at`; the dense path in
   // let_go_ (true) or why not.
   bool LetGo(const Waypoint& at, std::string* why);
@@ -231,6 +241,7 @@ class Planner {
   RigidTransform X_fixture_;
   std::vector<Eigen::Vector3d> points_Bar_;
   double lever_ = 0.0;
+  RebarPathTask rebar_task_;  // the rebar path's task (Setup), for PlanRebarPathTo
   RebarPath rebar_path_;
   CellQ q_place_ = CellQ::Zero();
   // The valid place pairs found, by decreasing spread (q_place_ is the first): U-bars try the
@@ -450,6 +461,19 @@ bool Planner::Setup() {
     rt.thread_extra_m = extra;
   }
 
+  rebar_task_ = rt;
+  rebar_path_ = PlanRebarPathTo(X_fixture_);
+  stats_.rebar_waypoints = static_cast<std::int64_t>(rebar_path_.X_CellBar.size());
+  if (rebar_path_.status != PlanStatus::kSuccess) {
+    plan_.blocking_bar = rebar_path_.blocking ? rebar_path_.blocking->bar : std::nullopt;
+    return Fail(rebar_path_.status, rebar_path_.message);
+  }
+  return true;
+}
+
+RebarPath Planner::PlanRebarPathTo(const RigidTransform& X_CellBar_fixture) {
+  RebarPathTask rt = rebar_task_;
+  rt.X_CellBar_fixture = X_CellBar_fixture;
   RebarPathScene scene;
   scene.neighbours = [&](const RigidTransform& X, double cutoff) {
     std::vector<NeighbourDistance> out;
@@ -475,14 +499,9 @@ bool Planner::Setup() {
     n.distance_m = c.distance_m;
     return n;
   };
-  rebar_path_ = PlanRebarPath(scene, rt, p_.rebar_path, stop_);
-  stats_.collision_checks += rebar_path_.checks;
-  stats_.rebar_waypoints = static_cast<std::int64_t>(rebar_path_.X_CellBar.size());
-  if (rebar_path_.status != PlanStatus::kSuccess) {
-    plan_.blocking_bar = rebar_path_.blocking ? rebar_path_.blocking->bar : std::nullopt;
-    return Fail(rebar_path_.status, rebar_path_.message);
-  }
-  return true;
+  RebarPath path = PlanRebarPath(scene, rt, p_.rebar_path, stop_);
+  stats_.collision_checks += path.checks;
+  return path;
 }
 
 bool Planner::PlanPlaceConfiguration() {
@@ -1622,20 +1641,25 @@ bool Planner::PlanTransport() {
   // random samples. (The comfortable reach for straight bars only: measured on rc4's mats;
   // rc4's U-bar C-11 lost its transport with it.)
   const int reach_candidate =
-      p_.transport.comfortable_reach > 0.0 && rebar_->shape == model::ShapeKind::kStraight ? 1 : -1;
+      p_.transport.comfortable_reach > 0.0 && (rebar_->shape == model::ShapeKind::kStraight || std::getenv("XREACHU")) ? 1 : -1;
   const int num_candidates = p_.transport.samples_per_waypoint + (reach_candidate > 0 ? 1 : 0);
-  const std::vector<RigidTransform>& X = rebar_path_.X_CellBar;
-  const int K = static_cast<int>(X.size()) - 1;
+  const std::vector<RigidTransform>& X = rebar_path_.X_CellBar;  // replaced for a hung U-bar
+  int K = static_cast<int>(X.size()) - 1;
   const BarScene carry{{0, 2}, true, nullptr};
   const EdgeCheck check = MakeCheck(carry);
   const StepAdjust adjust = MiddleFollows();
+  const Waypoint start = cur_;
   std::vector<Waypoint> path{cur_};
   std::vector<std::size_t> node_at(static_cast<std::size_t>(K) + 1, 0);
   std::int64_t expansions = 0;
-  const std::int64_t checks_at_start = stats_.collision_checks;
+  std::int64_t checks_at_start = stats_.collision_checks;
   int deepest = 0;
   bool budget = false;
   std::string last_why;
+  // The guided pass (below): the gantry positions above the fixture it steers to, and the
+  // waypoint they belong to (-1: no guide).
+  int guide_k = -1;
+  Eigen::Vector3d guide_g[kNumRobots];
 
   // Recursive search; depth = number of rebar waypoints.
   std::function<bool(int)> dfs = [&](int k) -> bool {
@@ -1656,7 +1680,10 @@ bool Planner::PlanTransport() {
     deepest = std::max(deepest, k);
     const Waypoint w = path.back();
     const RigidTransform& X_next = X[static_cast<std::size_t>(k) + 1];
-    for (int c = 0; c <= num_candidates; ++c) {
+    // In the guided pass, between the end of the extraction and the waypoint above the
+    // fixture, candidate -1 moves the gantries on a straight line towards the guide.
+    const bool guided = guide_k > k && k >= rebar_path_.extraction_end;
+    for (int c = guided ? -1 : 0; c <= num_candidates; ++c) {
       std::vector<CarryGrip> grips;
       bool sampled = true;
       for (int r : kPlacingRobots) {
@@ -1664,7 +1691,10 @@ bool Planner::PlanTransport() {
         const RigidTransform X_grip_now = w.X_CellBar * X_BarGrip_[r];
         const RigidTransform X_grip_next = X_next * X_BarGrip_[r];
         Eigen::Vector3d g;
-        if (c == 0 || c == reach_candidate) {
+        if (c < 0) {
+          const Eigen::Vector3d g_now = w.q.segment<3>(o);
+          g = g_now + (guide_g[r] - g_now) / static_cast<double>(guide_k - k);
+        } else if (c == 0 || c == reach_candidate) {
           // First candidate: the gantry follows the grip's translation (arm unchanged for a
           // pure translation of the bar).
           g = w.q.segment<3>(o) + (X_grip_next.translation() - X_grip_now.translation());
@@ -1707,13 +1737,72 @@ bool Planner::PlanTransport() {
     }
     return false;
   };
-  if (!dfs(0)) {
+  bool found = dfs(0);
+  // The guided searches (docs/decisions.md, "Guided transport"). The search above steers by the
+  // grips it follows; near the fixture it finds the arms folded into themselves or reaching back
+  // over the cage. Find a valid pair of arms for the bar above the fixture, with room below to
+  // lower it in, and search again with the gantries steered there: a straight bar lying in the
+  // fixture as before, a U-bar hung by its web (legs down, gripped like a straight bar; lying
+  // flat it is gripped from the side). Only after the first search failed: every bar that
+  // planned before plans the same. The failure reported is the first search's, with a note.
+  const int first_deepest = deepest;
+  const bool first_budget = budget;
+  const std::string first_why = last_why;
+  std::string guided_note;
+  auto guided_search = [&](const char* what) {
+    int ka = K;
+    while (ka > 0 && rebar_path_.phase[static_cast<std::size_t>(ka)] == RebarPhase::kLower) --ka;
+    if (!FindTransportGuide(X[static_cast<std::size_t>(ka)], X[static_cast<std::size_t>(K)], start,
+                            guide_g)) {
+      guided_note += std::string("; no pair of arms holds the bar ") + what + " above the fixture within " +
+                     std::to_string(p_.transport.guide_samples) + " gantry draws (no guided search)";
+      return false;
+    }
+    guided_note += std::string("; the search guided to arms found above the fixture ") + what +
+                   " found no path either";
+    guide_k = ka;
+    path.assign(1, start);
+    node_at.assign(static_cast<std::size_t>(K) + 1, 0);
+    expansions = 0;
+    checks_at_start = stats_.collision_checks;
+    budget = false;
+    return dfs(0);
+  };
+  const bool guides = p_.transport.guide_samples > 0;
+  const bool u_bar = rebar_->shape == model::ShapeKind::kU;
+  if (!found && guides && !u_bar && !stop_.stop_requested()) found = guided_search("as it lies");
+  if (!found && guides && u_bar && !stop_.stop_requested()) {
+    const RigidTransform X_hung = HangingFixturePose(cell_.description().fixture.X_CellFixture, X_placed_,
+                                                     points_Bar_, GripPoints_Bar());
+    RebarPath hung = PlanRebarPathTo(X_hung);
+    if (hung.status == PlanStatus::kSuccess) {
+      RebarPath flat = std::move(rebar_path_);
+      const RigidTransform X_flat = X_fixture_;
+      rebar_path_ = std::move(hung);
+      X_fixture_ = X_hung;
+      K = static_cast<int>(X.size()) - 1;
+      found = guided_search("hung by its web");
+      if (found) {
+        stats_.rebar_waypoints = static_cast<std::int64_t>(rebar_path_.X_CellBar.size());
+      } else {
+        rebar_path_ = std::move(flat);
+        X_fixture_ = X_flat;
+        K = static_cast<int>(X.size()) - 1;
+      }
+    } else {
+      guided_note += "; hung by its web in the fixture, the bar has no rebar path: " + hung.message;
+    }
+  }
+  if (!found) {
     if (Cancelled()) return false;
+    deepest = first_deepest;
+    budget = first_budget;
+    last_why = first_why;
     plan_.failed_waypoint = deepest + 1;
     std::ostringstream m;
     m << "no path for the carried bar past rebar waypoint " << deepest + 1 << " of " << K << " ("
       << ToString(rebar_path_.phase[static_cast<std::size_t>(deepest) + 1]) << ")"
-      << (budget ? " within the search budget" : "") << "; last failure: " << last_why;
+      << (budget ? " within the search budget" : "") << "; last failure: " << last_why << guided_note;
     return Fail(budget ? PlanStatus::kBudgetExhausted : PlanStatus::kNoTransportPath, m.str(),
                 &path.back().q);
   }
@@ -1726,6 +1815,54 @@ bool Planner::PlanTransport() {
       std::nullopt, std::nullopt, false, false);
   cur_ = path.back();
   return true;
+}
+
+bool Planner::FindTransportGuide(const RigidTransform& X_above, const RigidTransform& X_fixture,
+                                 const Waypoint& from, Eigen::Vector3d* g) {
+  const BarScene carry{{0, 2}, true, nullptr};
+  const double drop = X_above.translation().z() - X_fixture.translation().z();
+  for (int t = 0; t < p_.transport.guide_samples; ++t) {
+    if (stop_.stop_requested()) return false;
+    CellQ q_above = from.q, q_fix = from.q;
+    bool ok = true;
+    Eigen::Vector3d gs[kNumRobots];
+    for (int r : kPlacingRobots) {
+      ++stats_.samples;
+      const RigidTransform X_tcp = X_above * X_BarGrip_[r];
+      const auto s = SampleGantry(cell_, r, X_tcp, std::nullopt, p_.beta_alpha, p_.beta_beta, rng_);
+      if (!s) { ok = false; break; }
+      gs[r] = *s;
+    }
+    if (!ok) continue;
+    std::vector<CarryGrip> pair{{0, X_BarGrip_[0], gs[0]}, {2, X_BarGrip_[2], gs[2]}};
+    if (!KeepGantryOrder(pair, X_above)) continue;
+    gs[0] = pair[0].gantry_goal;
+    gs[2] = pair[1].gantry_goal;
+    for (int r : kPlacingRobots) {
+      const int o = RobotOffset(r);
+      ++stats_.ik_calls;
+      const auto arm = SolveArmIk(cell_, r, gs[r], X_above * X_BarGrip_[r], from.q.segment<6>(o + 3));
+      Eigen::Vector3d g_low = gs[r] - Eigen::Vector3d(0, 0, drop);
+      const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(o + 2)];
+      g_low.z() = std::max(g_low.z(), lz.lower);
+      ++stats_.ik_calls;
+      const auto arm_low =
+          arm ? SolveArmIk(cell_, r, g_low, X_fixture * X_BarGrip_[r], *arm) : std::nullopt;
+      if (!arm || !arm_low) { ok = false; break; }
+      q_above.segment<3>(o) = gs[r];
+      q_above.segment<6>(o + 3) = *arm;
+      q_fix.segment<3>(o) = g_low;
+      q_fix.segment<6>(o + 3) = *arm_low;
+    }
+    if (!ok) continue;
+    q_above = Idle(q_above);
+    q_fix = Idle(q_fix);
+    if (!cell_.IsValidState(q_above) || !cell_.IsValidState(q_fix)) continue;
+    if (!StateValid(q_above, carry, X_above) || !StateValid(q_fix, carry, X_fixture)) continue;
+    for (int r : kPlacingRobots) g[r] = gs[r];
+    return true;
+  }
+  return false;
 }
 
 bool Planner::LetGo(const Waypoint& at, std::string* why) {

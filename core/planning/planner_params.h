@@ -103,6 +103,10 @@ struct TransportParams {
   // from the next grip (the shoulder on the side it reaches from; 0 turns the candidate off).
   // See docs/decisions.md, "Mat bars".
   double comfortable_reach = 0.75;
+  // When the search fails: gantry draws per placing robot for a valid pair of arms holding the
+  // bar above the fixture, which a second search steers to (0 turns the second search off).
+  // See docs/decisions.md, "Guided transport".
+  int guide_samples = 1000;
 };
 
 // Everything the one-bar planner needs.

@@ -301,6 +301,82 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
   return out;
 }
 
+namespace {
+
+// Principal axes of a bar's centreline points (bar frame), descending extent: columns e1, e2, e3.
+Eigen::Matrix3d PrincipalAxes(const std::vector<Eigen::Vector3d>& points_Bar, Eigen::Vector3d* mean_out,
+                              Eigen::Vector3d* eigenvalues_out) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points_Bar) mean += p;
+  mean /= static_cast<double>(std::max<std::size_t>(1, points_Bar.size()));
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : points_Bar) C += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);  // ascending eigenvalues
+  Eigen::Matrix3d out;
+  out.col(0) = eig.eigenvectors().col(2);
+  out.col(1) = eig.eigenvectors().col(1);
+  out.col(2) = eig.eigenvectors().col(0);
+  if (mean_out) *mean_out = mean;
+  if (eigenvalues_out) *eigenvalues_out = eig.eigenvalues();
+  return out;
+}
+
+// The pose with rotation R (cell frame) that puts the bar's bounding box centre over the
+// fixture origin in x and y and its lowest (or, `hang`, highest) centreline point at its height.
+RigidTransform OverFixture(const RigidTransform& X_CellFixture, const Eigen::Matrix3d& R,
+                           const std::vector<Eigen::Vector3d>& points_Bar, bool hang) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& p : points_Bar) {
+    const Eigen::Vector3d q = R * p;
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const Eigen::Vector3d o = X_CellFixture.translation();
+  return RigidTransform(R, Eigen::Vector3d(o.x() - 0.5 * (lo.x() + hi.x()), o.y() - 0.5 * (lo.y() + hi.y()),
+                                           o.z() - (hang ? hi.z() : lo.z())));
+}
+
+}  // namespace
+
+RigidTransform HangingFixturePose(const RigidTransform& X_CellFixture, const RigidTransform& X_CellBar_placed,
+                                  const std::vector<Eigen::Vector3d>& points_Bar,
+                                  const std::vector<Eigen::Vector3d>& grip_p_Bar) {
+  Eigen::Vector3d mean;
+  const Eigen::Matrix3d A = PrincipalAxes(points_Bar, &mean, nullptr);
+  const Eigen::Vector3d web = A.col(0);  // the web is a U's longest extent
+  // The legs run along the second axis, from the web's side of the centroid to the far side:
+  // the web is the nearer extreme (it holds more of the bar's length than either leg).
+  double a = std::numeric_limits<double>::infinity(), b = -a;
+  for (const auto& p : points_Bar) {
+    a = std::min(a, (p - mean).dot(A.col(1)));
+    b = std::max(b, (p - mean).dot(A.col(1)));
+  }
+  const Eigen::Vector3d legs = std::abs(a) < std::abs(b) ? A.col(1) : Eigen::Vector3d(-A.col(1));
+  const Eigen::Matrix3d& R_CellFix = X_CellFixture.rotation();
+  Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
+  bool best_ordered = false;
+  double best_turn = std::numeric_limits<double>::infinity();
+  for (int flip = 0; flip < 2; ++flip) {
+    // Bar frame -> fixture frame: web along x (flipped: -x), legs along -z.
+    Eigen::Matrix3d R_FixBar_T;  // rows: the fixture axes in the bar frame
+    const Eigen::Vector3d x = flip ? Eigen::Vector3d(-web) : web;
+    const Eigen::Vector3d z = -legs;
+    R_FixBar_T.row(0) = x.transpose();
+    R_FixBar_T.row(1) = z.cross(x).transpose();
+    R_FixBar_T.row(2) = z.transpose();
+    const Eigen::Matrix3d R = R_CellFix * R_FixBar_T;
+    const bool ordered = grip_p_Bar.size() < 2 || (R * (grip_p_Bar[1] - grip_p_Bar[0])).x() >= -1e-3;
+    const double turn = geometry::RotationAngle(X_CellBar_placed.rotation(), R);
+    if (flip == 0 || (ordered != best_ordered ? ordered : turn < best_turn - 1e-9)) {
+      best = R;
+      best_ordered = ordered;
+      best_turn = turn;
+    }
+  }
+  return OverFixture(X_CellFixture, best, points_Bar, /*hang=*/true);
+}
+
 RigidTransform FixturePose(const RigidTransform& X_CellFixture,
                            const RigidTransform& X_CellBar_placed,
                            const std::vector<Eigen::Vector3d>& points_Bar,

@@ -115,4 +115,15 @@ geometry::RigidTransform FixturePose(const geometry::RigidTransform& X_CellFixtu
                                      const std::vector<Eigen::Vector3d>& grip_p_Bar = {},
                                      bool grips_low_first = false);
 
+// The fixture pose of a U-bar hung by its web (docs/decisions.md, "Guided transport"): the web
+// along the fixture x axis with its centreline at the fixture origin's height, the legs
+// straight down, the bounding box centred over the fixture origin in x and y. Of the two such
+// poses (legs down, turned about z by 0 or 180 degrees), the one that keeps robot 1's grip
+// (grip_p_Bar[0]) left of robot 3's (grip_p_Bar[1]) in cell x, else the one that turns least
+// from X_CellBar_placed. `points_Bar` must sample a U (web between two parallel legs).
+geometry::RigidTransform HangingFixturePose(const geometry::RigidTransform& X_CellFixture,
+                                            const geometry::RigidTransform& X_CellBar_placed,
+                                            const std::vector<Eigen::Vector3d>& points_Bar,
+                                            const std::vector<Eigen::Vector3d>& grip_p_Bar);
+
 }  // namespace rebarcell::planning

@@ -72,5 +72,38 @@ TEST(Rc6BarsTest, EndBarsB3AndB37ReachTheirTieOnceTheReleasedRobotIsBack) {
   }
 }
 
+// rc6 B-49, a top transverse bar, and C-68, a U-bar of the y = 0 face: the transport search
+// (following the grips) runs out of budget near the fixture (B-49: "robot 3 link_2 vs held bar";
+// C-68: the waiting tying robot in the way of a gripper). The guided search steers the gantries
+// to a pair of arms found holding the bar above the fixture (C-68 hung there by its web, legs
+// down, gripped from above); both then plan and verify.
+TEST(Rc6BarsTest, TransportsThatRunOutNearTheFixtureGetThereWhenGuided) {
+  const PlanningScene& scene = ReferenceScene("rc6");
+  collision::QueryContext ctx(*scene.world);
+  PlannerParams unguided;
+  unguided.transport.guide_samples = 0;
+  for (const char* mark : {"B-49", "C-68"}) {
+    const BarPlan before = PlanMarked(scene, mark, unguided, kSeed, ctx);
+    ASSERT_FALSE(before.ok()) << mark;
+    EXPECT_EQ(before.status, PlanStatus::kBudgetExhausted) << mark << ": " << before.message;
+    const BarPlan plan = PlanMarked(scene, mark, PlannerParams{}, kSeed, ctx);
+    ASSERT_TRUE(plan.ok()) << mark << ": " << plan.message;
+    const Verdict v = VerifyBarPlan(*scene.cell, *scene.world, ctx, scene.cage, plan);
+    EXPECT_TRUE(v.ok) << mark << ": " << DescribeVerdict(v);
+    if (std::string(mark) != "C-68") continue;
+    // C-68 is picked hanging: at the first waypoint of the build its highest point is at the
+    // fixture's height and its lowest the leg length below.
+    const model::Rebar& bar = testing::BarLabelled(scene, mark);
+    const geometry::RigidTransform& X_pick = plan.segments.front().waypoints.front().X_CellBar;
+    double lo = 1e9, hi = -1e9;
+    for (const auto& p : bar.SampledCenterline_Rebar().points) {
+      lo = std::min(lo, (X_pick * p).z());
+      hi = std::max(hi, (X_pick * p).z());
+    }
+    EXPECT_NEAR(hi, scene.cell->description().fixture.X_CellFixture.translation().z(), 1e-6);
+    EXPECT_GT(hi - lo, 0.2) << "legs down";
+  }
+}
+
 }  // namespace
 }  // namespace rebarcell::planning

@@ -303,5 +303,35 @@ TEST(RebarPathTest, FixturePoseLaysAUFlatWhenTheGripsComeFirst) {
   EXPECT_LT((flat * grips[0]).x(), (flat * grips[1]).x());
 }
 
+// The same U hung by its web (the guided transport's second try for U-bars): the web along x at
+// the fixture's height, the legs straight down, gripped from above like a straight bar (the
+// tool axis, +y in the cage, turns to -z), robot 1 still left.
+TEST(RebarPathTest, HangingFixturePoseHangsAUByItsWebLegsDown) {
+  const std::vector<Eigen::Vector3d> pts = UBarPoints();
+  const RigidTransform X_placed(Eigen::Vector3d(2.1, 1.0, 0.5));
+  const RigidTransform X_fix(Eigen::Vector3d(2.8, 3.05, 0.95));
+  for (const bool robot1_upper : {true, false}) {
+    const Eigen::Vector3d upper(0, 0, 0.35), lower(0, 0, 0.06);
+    const std::vector<Eigen::Vector3d> grips =
+        robot1_upper ? std::vector<Eigen::Vector3d>{upper, lower} : std::vector<Eigen::Vector3d>{lower, upper};
+    const RigidTransform X = HangingFixturePose(X_fix, X_placed, pts, grips);
+    double lo = 1e9, hi = -1e9, x_lo = 1e9, x_hi = -1e9;
+    for (const auto& p : pts) {
+      const Eigen::Vector3d q = X * p;
+      lo = std::min(lo, q.z());
+      hi = std::max(hi, q.z());
+      x_lo = std::min(x_lo, q.x());
+      x_hi = std::max(x_hi, q.x());
+      EXPECT_NEAR(q.y(), 3.05, 1e-9) << "the U's plane is vertical, through the fixture line";
+    }
+    EXPECT_NEAR(hi, 0.95, 1e-9) << "the web at the fixture's height";
+    EXPECT_NEAR(lo, 0.95 - 0.3, 1e-9) << "the legs (0.3 m) hang below it";
+    EXPECT_NEAR(0.5 * (x_lo + x_hi), 2.8, 1e-9);
+    for (const auto& g : grips) EXPECT_NEAR((X * g).z(), 0.95, 1e-9);
+    EXPECT_NEAR((X.rotation() * Eigen::Vector3d::UnitY()).z(), -1.0, 1e-9) << "tool axis down";
+    EXPECT_LT((X * grips[0]).x(), (X * grips[1]).x()) << "robot 1 upper: " << robot1_upper;
+  }
+}
+
 }  // namespace
 }  // namespace rebarcell::planning
