@@ -384,17 +384,12 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
                            const std::vector<Eigen::Vector3d>& grip_p_Bar,
                            bool grips_low_first) {
   // Principal axes of the centreline points (bar frame).
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : points_Bar) mean += p;
-  mean /= static_cast<double>(std::max<std::size_t>(1, points_Bar.size()));
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : points_Bar) C += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);  // ascending eigenvalues
-  Eigen::Vector3d e1 = eig.eigenvectors().col(2);
-  Eigen::Vector3d e3 = eig.eigenvectors().col(0);
+  Eigen::Vector3d ev;
+  const Eigen::Matrix3d axes = PrincipalAxes(points_Bar, nullptr, &ev);
+  Eigen::Vector3d e1 = axes.col(0);
+  Eigen::Vector3d e3 = axes.col(2);
   Eigen::Vector3d gz = Eigen::Vector3d::Zero();
   for (const auto& g : grip_z_Bar) gz += g;
-  const Eigen::Vector3d ev = eig.eigenvalues();
   if (ev(1) - ev(0) <= 1e-6 * std::max(1e-12, ev(2))) {
     // Round cross-section (straight bar): the roll is free; tie e3 to the grips' mean z so that
     // one candidate points them straight down.
@@ -447,17 +442,7 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
     }
   }
   // Place: bounding-box centre over the fixture origin (x, y), lowest point at its height.
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (const auto& p : points_Bar) {
-    const Eigen::Vector3d q = best * p;
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
-  }
-  const Eigen::Vector3d o = X_CellFixture.translation();
-  const Eigen::Vector3d p(o.x() - 0.5 * (lo.x() + hi.x()), o.y() - 0.5 * (lo.y() + hi.y()),
-                          o.z() - lo.z());
-  return RigidTransform(best, p);
+  return OverFixture(X_CellFixture, best, points_Bar, /*hang=*/false);
 }
 
 }  // namespace rebarcell::planning
