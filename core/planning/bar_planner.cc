@@ -1768,7 +1768,8 @@ bool Planner::PlanTransport() {
     budget = false;
     return dfs(0);
   };
-  const bool guides = p_.transport.guide_samples > 0;
+  // The guide steers only after the extraction: a search that failed in it is not repeated.
+  const bool guides = p_.transport.guide_samples > 0 && first_deepest + 1 > rebar_path_.extraction_end;
   const bool u_bar = rebar_->shape == model::ShapeKind::kU;
   if (!found && guides && !u_bar && !stop_.stop_requested()) found = guided_search("as it lies");
   if (!found && guides && u_bar && !stop_.stop_requested()) {
