@@ -166,7 +166,7 @@ json Schemas() {
                      {"next_cursor", {{"type", {"string", "null"}}}},
                      {"links", {{"type", "object"}, {"properties", {{"next", {{"type", "string"}}}}}}}}}};
   s["Program"] = {{"type", "object"},
-                  {"properties", {{"program_id", {{"type", "integer"}}}, {"plan_id", {{"type", "integer"}}}, {"format", {{"enum", {"json", "rapid", "bvbs"}}}}, {"content_hash", {{"type", "string"}, {"description", "SHA-256 (hex) of the program's bytes as GET links.program serves them"}}}, {"links", {{"type", "object"}, {"properties", {{"program", {{"type", "string"}}}}}}}, {"content", {{"description", "json and rapid: the stored JSON spliced in unchanged; bvbs: the text as a JSON string"}}}}}};
+                  {"properties", {{"program_id", {{"type", "integer"}}}, {"plan_id", {{"type", "integer"}}}, {"format", {{"enum", {"json", "rapid", "bvbs"}}}}, {"content_hash", {{"type", "string"}, {"description", "SHA-256 (hex) of the program's bytes as GET links.program serves them"}}}, {"links", {{"type", "object"}, {"properties", {{"program", {{"type", "string"}}}}}}}, {"content", {{"description", "json and rapid: the stored JSON spliced in unchanged; bvbs: the text as a JSON string; absent with content=none"}}}}}};
   s["StartExecution"] = {{"type", "object"},
                          {"required", {"program_id"}},
                          {"additionalProperties", false},
@@ -373,11 +373,13 @@ std::string OpenApiDocument() {
       "getNextProgram", "Long-poll for the cell's next approved program (cell role, own cell only).", cells,
       {{"200", {{"description", "The next program."}, {"content", JsonContent(Ref("Program"))}}},
        {"204", {{"description", "None within `wait` seconds."}}},
-       {"400", ProblemResponseObject("Bad wait or format.")},
+       {"400", ProblemResponseObject("Bad wait, format or content.")},
        {"404", ProblemResponseObject("No such cell.")}},
       json::array({{{"name", "cell"}, {"in", "path"}, {"required", true}, {"description", "cell name"}, {"schema", {{"type", "string"}}}},
                    QueryParam("wait", "seconds to wait for a program", {{"type", "integer"}, {"minimum", 0}, {"maximum", 60}, {"default", 0}}),
-                   QueryParam("format", "program format", {{"enum", {"json", "rapid", "bvbs"}}, {"default", "json"}})}));
+                   QueryParam("format", "program format", {{"enum", {"json", "rapid", "bvbs"}}, {"default", "json"}}),
+                   QueryParam("content", "inline: the program is embedded as `content`; none: only content_hash and links.program (download the exact bytes from there, once)",
+                              {{"enum", {"inline", "none"}}, {"default", "inline"}})}));
   paths["/api/v1/executions"]["post"] = Operation(
       "startExecution", "Start executing an approved program on the token's cell.", cells,
       {{"201", {{"description", "Started (after commit)."}, {"content", JsonContent(Ref("Execution"))}}},

@@ -75,7 +75,8 @@ ProgramExport ExportPrograms(const std::string& plan_document, const std::string
       return out;
     }
     std::vector<storage::NewProgram> programs;
-    programs.push_back({storage::ProgramFormat::kJson, formats::WriteProgramJson(*built.program)});
+    std::string program_hash;
+    programs.push_back({storage::ProgramFormat::kJson, formats::WriteProgramJson(*built.program, &program_hash)});
 
     // rapid
     formats::CellReadResult cell_read = formats::ReadCellJson(cell_document);
@@ -85,15 +86,17 @@ ProgramExport ExportPrograms(const std::string& plan_document, const std::string
       return out;
     }
     const kinematics::CellModel cell(std::move(*cell_read.cell));
-    const formats::RapidExport rapid = formats::WriteRapid(*built.program, cell);
+    formats::RapidOptions rapid_options;
+    rapid_options.program_hash = program_hash;
+    formats::RapidExport rapid = formats::WriteRapid(*built.program, cell, rapid_options);
     if (formats::HasErrors(rapid.problems) || rapid.files.empty()) {
       out.problems.push_back({"/programs/rapid", "the program cannot be written as RAPID"});
       Add(out.problems, "/program", rapid.problems);
       return out;
     }
     nlohmann::json files = nlohmann::json::array();
-    for (const formats::RapidFile& f : rapid.files) {
-      files.push_back({{"task", f.task}, {"file_name", f.file_name}, {"text", f.text}});
+    for (formats::RapidFile& f : rapid.files) {
+      files.push_back({{"task", std::move(f.task)}, {"file_name", std::move(f.file_name)}, {"text", std::move(f.text)}});
     }
     programs.push_back({storage::ProgramFormat::kRapid,
                         nlohmann::json{{"format", "rebarcell.rapid-bundle"},

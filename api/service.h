@@ -146,7 +146,9 @@ class Service {
   Response ReplanExecution(Context& c);
   Response StreamWithoutUpgrade(Context& c);
 
-  std::optional<Response> TryNextProgram(storage::CellId cell, storage::ProgramFormat format);
+  // The next program's answer for `cell` (nullopt: none yet), with the program's content
+  // spliced in when `with_content` (next-program's content=inline).
+  std::optional<Response> TryNextProgram(storage::CellId cell, storage::ProgramFormat format, bool with_content);
 
   storage::Store& store_;
   ServiceOptions options_;

@@ -51,8 +51,8 @@ bool OwnsCell(const Principal& p, storage::CellId cell) { return p.dev_open || (
 
 }  // namespace
 
-std::optional<Response> Service::TryNextProgram(storage::CellId cell, storage::ProgramFormat format) {
-  auto next = store_.NextProgramForCell(cell, format);
+std::optional<Response> Service::TryNextProgram(storage::CellId cell, storage::ProgramFormat format, bool with_content) {
+  auto next = store_.NextProgramForCell(cell, format, with_content);
   if (!next) return StoreProblem(next.error());
   if (!next->has_value()) return std::nullopt;
   const auto& p = **next;
@@ -67,14 +67,16 @@ std::optional<Response> Service::TryNextProgram(storage::CellId cell, storage::P
                           {"content_hash", p.content_hash},
                           {"links", {{"program", href}}}}
                          .dump();
-  body.pop_back();  // the closing brace
-  body += ",\"content\":";
-  if (format == storage::ProgramFormat::kBvbs || !json::accept(p.content)) {
-    body += json(p.content).dump();
-  } else {
-    body += p.content;
+  if (with_content) {
+    body.pop_back();  // the closing brace
+    body += ",\"content\":";
+    if (format == storage::ProgramFormat::kBvbs || !json::accept(p.content)) {
+      body += json(p.content).dump();
+    } else {
+      body += p.content;
+    }
+    body += "}";
   }
-  body += "}";
   auto r = JsonResponse(200, std::move(body));
   r.set("ETag", "\"" + p.content_hash + "\"");
   return r;
@@ -94,6 +96,13 @@ Response Service::NextProgram(Context& c) {
   const std::string format_name = c.Query("format").value_or("json");
   const auto format = storage::ParseProgramFormat(format_name);
   if (!format) problems.push_back({"/query/format", "expected json, rapid or bvbs"});
+  // content=none: the answer names the program (content_hash, links.program) without embedding
+  // it, for a cell that downloads the exact bytes from links.program anyway.
+  const std::string content = c.Query("content").value_or("inline");
+  if (content != "inline" && content != "none") {
+    problems.push_back({"/query/content", "expected inline or none, got '" + content.substr(0, 32) + "'"});
+  }
+  const bool with_content = content == "inline";
   if (!problems.empty()) return ValidationProblem(problems);
   auto cell = store_.GetCellByName(cell_name);
   if (!cell) {
@@ -103,13 +112,13 @@ Response Service::NextProgram(Context& c) {
     return StoreProblem(cell.error());
   }
   if (!OwnsCell(c.principal, cell->id)) return Forbidden("this token is bound to another cell than '" + cell_name.substr(0, 64) + "'");
-  if (auto r = TryNextProgram(cell->id, *format)) return std::move(*r);
+  if (auto r = TryNextProgram(cell->id, *format, with_content)) return std::move(*r);
   Response none;
   none.status = 204;
   if (wait_s > 0) {
     const auto cell_id = cell->id;
     const auto fmt = *format;
-    c.out->poll = [this, cell_id, fmt] { return TryNextProgram(cell_id, fmt); };
+    c.out->poll = [this, cell_id, fmt, with_content] { return TryNextProgram(cell_id, fmt, with_content); };
     c.out->wait = std::chrono::seconds(wait_s);
     c.out->wake_topics = {"plan", "execution"};
   }

@@ -340,28 +340,29 @@ Response Service::ApprovePlan(Context& c) {
                                ": " + exported.problems[0].detail + ")",
                            exported.problems);
   }
-  auto approval = store_.ApprovePlanWithPrograms(plan->id, plan->content_hash, c.principal.name, exported.programs);
-  if (!approval) {
-    const auto code = approval.error().code;
+  auto approved = store_.ApprovePlanWithPrograms(plan->id, plan->content_hash, c.principal.name, exported.programs);
+  if (!approved) {
+    const auto code = approved.error().code;
     if (code == storage::ErrorCode::kInvalidState) {
-      return ProblemResponse(409, "replan-not-applicable", "Conflict", approval.error().message);
+      return ProblemResponse(409, "replan-not-applicable", "Conflict", approved.error().message);
     }
     if (code == storage::ErrorCode::kStale || code == storage::ErrorCode::kConflict) {
       auto now = store_.GetPlan(plan->id);
-      return stale(now ? *now : *plan, approval.error().message);
+      return stale(now ? *now : *plan, approved.error().message);
     }
-    return StoreProblem(approval.error());
+    return StoreProblem(approved.error());
   }
-  auto updated = store_.GetPlan(plan->id);
   json programs = json::object();
-  for (const auto& p : exported.programs) {
+  for (const auto& p : approved->programs) {
     const std::string f(storage::ToString(p.format));
-    programs[f] = {{"content_hash", storage::Sha256Hex(p.content)},
+    programs[f] = {{"content_hash", p.content_hash},
                    {"href", "/api/v1/plans/" + std::to_string(*id) + "/program?format=" + f}};
   }
-  json body{{"approval", ApprovalJson(*approval)}, {"programs", std::move(programs)}};
+  json body{{"approval", ApprovalJson(approved->approval)}, {"programs", std::move(programs)}};
   auto r = JsonResponse(200, body);
-  if (updated) r.set("ETag", PlanEtag(*updated));
+  // The approved plan's ETag (GET /plans/{id} gives the same): its content hash and the approval.
+  plan->approval = approved->approval;
+  r.set("ETag", PlanEtag(*plan));
   return r;
 }
 

@@ -55,8 +55,10 @@ CELL=$("$BIN/rebarcell-server" token create --db "$DB" --role cell --cell cell-1
 
 SERVER=""
 CELLPID=""
+WATCH=""
 stop() {
   trap - EXIT INT TERM
+  [[ -n $WATCH ]] && kill -TERM "$WATCH" 2> /dev/null || true
   [[ -n $CELLPID ]] && kill -TERM "$CELLPID" 2> /dev/null && wait "$CELLPID" 2> /dev/null || true
   [[ -n $SERVER ]] && kill -TERM "$SERVER" 2> /dev/null && wait "$SERVER" 2> /dev/null || true
   echo
@@ -107,12 +109,29 @@ planned=$(jq -r '.bars_planned // 0' <<< "$ITEM")
 failed=$(jq -r '.bars_failed // 0' <<< "$ITEM")
 
 if [[ $verified == true ]]; then
+  approve_from=$SECONDS
   api -X POST -H "If-Match: $ETAG" "$BASE/api/v1/plans/$PLAN/approve" > /dev/null
-  say "$(elapsed): plan $PLAN verified ($planned bars) and approved; rebarcell-cell builds it at ${SCALE}x"
+  say "$(elapsed): plan $PLAN verified ($planned bars) and approved in $((SECONDS - approve_from)) s (its json, rapid and bvbs programs made and stored); rebarcell-cell builds it at ${SCALE}x"
   "$BIN/rebarcell-cell" --server "$BASE" --token "$CELL" --cell cell-1 --state-dir var/demo-cell \
     --time-scale "$SCALE" > "$OUT/cell.log" 2>&1 &
   CELLPID=$!
   say "watch the cage being built in the dashboard (cage $CAGE_ID), or: tail -f $OUT/cell.log"
+  # When the cell has checked the program and placed the first bar (its log says so).
+  (
+    checked=""
+    for _ in $(seq 3000); do
+      if [[ -z $checked ]] && grep -q "checked; starting it" "$OUT/cell.log" 2> /dev/null; then
+        checked=1
+        say "$(elapsed): the cell downloaded and checked the program and started it"
+      fi
+      if grep -q " bar_placed" "$OUT/cell.log" 2> /dev/null; then
+        say "$(elapsed): the first bar is placed"
+        break
+      fi
+      sleep 0.1
+    done
+  ) &
+  WATCH=$!
 else
   say "plan $PLAN does NOT verify completely: $planned bars planned and verified, $failed failed."
   say "It is not approved and the cell is not started (only a verified plan may drive the cell)."

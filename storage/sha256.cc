@@ -1,8 +1,16 @@
-// SHA-256 per FIPS 180-4 §6.2.
+// SHA-256 per FIPS 180-4 §6.2, with the x86 SHA extensions (SHA-NI) when the CPU has them: the
+// same compression function in hardware, about 5 to 10 times faster (a program of tens of MB is
+// hashed at approval, at download and by the cell).
 #include "storage/sha256.h"
 
 #include <algorithm>
 #include <cstring>
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <cpuid.h>
+#include <immintrin.h>
+#define REBARCELL_SHA_NI 1
+#endif
 
 namespace rebarcell::storage {
 namespace {
@@ -19,11 +27,85 @@ constexpr std::array<std::uint32_t, 64> kK = {
 
 constexpr std::uint32_t Rotr(std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
 
+#ifdef REBARCELL_SHA_NI
+// CPUID: leaf 1 ECX bit 9 SSSE3, bit 19 SSE4.1; leaf 7 EBX bit 29 SHA.
+bool CpuHasShaNi() {
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (!__get_cpuid(1, &a, &b, &c, &d)) return false;
+  if (!(c & (1u << 9)) || !(c & (1u << 19))) return false;
+  if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return false;
+  return (b & (1u << 29)) != 0;
+}
+
+// `n` blocks of 64 bytes with SHA256RNDS2 / SHA256MSG1 / SHA256MSG2 (Intel's SHA extensions
+// reference flow). The state lives as ABEF and CDGH halves during the rounds.
+__attribute__((target("sha,sse4.1,ssse3"))) void BlocksShaNi(std::array<std::uint32_t, 8>& h,
+                                                              const std::uint8_t* p,
+                                                              std::size_t n) {
+  const __m128i kByteSwap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
+  __m128i tmp = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&h[0]));     // DCBA
+  __m128i state1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&h[4]));  // HGFE
+  tmp = _mm_shuffle_epi32(tmp, 0xB1);                                          // CDAB
+  state1 = _mm_shuffle_epi32(state1, 0x1B);                                    // EFGH
+  __m128i state0 = _mm_alignr_epi8(tmp, state1, 8);                            // ABEF
+  state1 = _mm_blend_epi16(state1, tmp, 0xF0);                                 // CDGH
+  for (; n > 0; --n, p += 64) {
+    const __m128i abef = state0;
+    const __m128i cdgh = state1;
+    __m128i w[16];  // the message schedule, four words each
+    for (int g = 0; g < 4; ++g) {
+      w[g] = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * g)), kByteSwap);
+    }
+    for (int g = 4; g < 16; ++g) {
+      // W[t] = s1(W[t-2]) + W[t-7] + s0(W[t-15]) + W[t-16] for the four t of group g.
+      const __m128i x = _mm_add_epi32(_mm_sha256msg1_epu32(w[g - 4], w[g - 3]), _mm_alignr_epi8(w[g - 1], w[g - 2], 4));
+      w[g] = _mm_sha256msg2_epu32(x, w[g - 1]);
+    }
+    for (int g = 0; g < 16; ++g) {
+      __m128i msg = _mm_add_epi32(w[g], _mm_loadu_si128(reinterpret_cast<const __m128i*>(&kK[4 * g])));
+      state1 = _mm_sha256rnds2_epu32(state1, state0, msg);
+      msg = _mm_shuffle_epi32(msg, 0x0E);
+      state0 = _mm_sha256rnds2_epu32(state0, state1, msg);
+    }
+    state0 = _mm_add_epi32(state0, abef);
+    state1 = _mm_add_epi32(state1, cdgh);
+  }
+  tmp = _mm_shuffle_epi32(state0, 0x1B);        // FEBA
+  state1 = _mm_shuffle_epi32(state1, 0xB1);     // DCHG
+  state0 = _mm_blend_epi16(tmp, state1, 0xF0);  // DCBA
+  state1 = _mm_alignr_epi8(state1, tmp, 8);     // HGFE
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(&h[0]), state0);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(&h[4]), state1);
+}
+
+const bool kHasShaNi = CpuHasShaNi();
+#endif
+
+bool g_portable_only = false;  // internal::Sha256UsePortableOnly (tests)
+
 }  // namespace
+
+namespace internal {
+bool Sha256HasShaExtensions() {
+#ifdef REBARCELL_SHA_NI
+  return kHasShaNi;
+#else
+  return false;
+#endif
+}
+void Sha256UsePortableOnly(bool portable_only) { g_portable_only = portable_only; }
+}  // namespace internal
 
 Sha256::Sha256()
     : h_{0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab,
          0x5be0cd19} {}
+
+void Sha256::Blocks(const std::uint8_t* p, std::size_t n) {
+#ifdef REBARCELL_SHA_NI
+  if (kHasShaNi && !g_portable_only) return BlocksShaNi(h_, p, n);
+#endif
+  for (; n > 0; --n, p += 64) Block(p);
+}
 
 void Sha256::Block(const std::uint8_t* p) {
   std::uint32_t w[64];
@@ -75,15 +157,14 @@ void Sha256::Update(std::string_view data) {
     p += take;
     n -= take;
     if (buf_len_ == 64) {
-      Block(buf_.data());
+      Blocks(buf_.data(), 1);
       buf_len_ = 0;
     }
   }
-  while (n >= 64) {
-    Block(p);
-    p += 64;
-    n -= 64;
-  }
+  const std::size_t blocks = n / 64;
+  Blocks(p, blocks);
+  p += 64 * blocks;
+  n -= 64 * blocks;
   if (n > 0) {
     std::memcpy(buf_.data(), p, n);
     buf_len_ = n;
@@ -95,12 +176,12 @@ std::array<std::uint8_t, 32> Sha256::Finish() {
   buf_[buf_len_++] = 0x80;
   if (buf_len_ > 56) {
     std::memset(buf_.data() + buf_len_, 0, 64 - buf_len_);
-    Block(buf_.data());
+    Blocks(buf_.data(), 1);
     buf_len_ = 0;
   }
   std::memset(buf_.data() + buf_len_, 0, 56 - buf_len_);
   for (int i = 0; i < 8; ++i) buf_[56 + i] = static_cast<std::uint8_t>(bits >> (56 - 8 * i));
-  Block(buf_.data());
+  Blocks(buf_.data(), 1);
   std::array<std::uint8_t, 32> out;
   for (int i = 0; i < 8; ++i) {
     out[4 * i] = static_cast<std::uint8_t>(h_[i] >> 24);

@@ -1,7 +1,9 @@
 #pragma once
 // SHA-256 (FIPS 180-4), for content hashes, ETags and hashed API tokens. No crypto library is in
 // the package list; this is a small, dependency-free implementation checked against the NIST
-// test vectors (tests/storage/sha256_test.cc).
+// test vectors (tests/storage/sha256_test.cc). On x86-64 CPUs with the SHA extensions the
+// compression function runs on them (chosen once, at start-up, from CPUID); the digest is the
+// same.
 
 #include <array>
 #include <cstdint>
@@ -20,7 +22,8 @@ class Sha256 {
   std::array<std::uint8_t, 32> Finish();
 
  private:
-  void Block(const std::uint8_t* p);
+  void Blocks(const std::uint8_t* p, std::size_t n);  // n blocks of 64 bytes
+  void Block(const std::uint8_t* p);                   // one block, portable C++
   std::array<std::uint32_t, 8> h_;
   std::array<std::uint8_t, 64> buf_{};
   std::size_t buf_len_ = 0;
@@ -29,5 +32,12 @@ class Sha256 {
 
 // Lower-case hex of the SHA-256 of `data` (64 characters). Thread-safe.
 std::string Sha256Hex(std::string_view data);
+
+namespace internal {
+// Whether this CPU has the SHA extensions (and Sha256 uses them).
+bool Sha256HasShaExtensions();
+// Tests: true makes every Sha256 use the portable code (to compare both). Not thread-safe.
+void Sha256UsePortableOnly(bool portable_only);
+}  // namespace internal
 
 }  // namespace rebarcell::storage

@@ -52,6 +52,13 @@ Statement& Statement::Bind(int index, std::string_view text) {
   return *this;
 }
 
+Statement& Statement::BindUncopied(int index, std::string_view text) {
+  const int rc = sqlite3_bind_text64(stmt_, index, text.data(), text.size(), SQLITE_STATIC,
+                                     SQLITE_UTF8);
+  if (rc != SQLITE_OK) conn_->Throw(rc, "bind");
+  return *this;
+}
+
 Statement& Statement::BindBlob(int index, std::string_view bytes) {
   const int rc = sqlite3_bind_blob64(stmt_, index, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
   if (rc != SQLITE_OK) conn_->Throw(rc, "bind");

@@ -56,6 +56,9 @@ class Statement {
   Statement& Bind(int index, std::string_view text);  // TEXT (copied)
   Statement& Bind(int index, const std::string& text) { return Bind(index, std::string_view(text)); }
   Statement& Bind(int index, const char* text) { return Bind(index, std::string_view(text)); }
+  // TEXT, not copied: `text` must stay valid until the statement is destroyed or bound again
+  // (for large texts, e.g. a program of tens of MB, stored by the statement right away).
+  Statement& BindUncopied(int index, std::string_view text);
   Statement& BindBlob(int index, std::string_view bytes);  // BLOB (copied)
   Statement& BindNull(int index);
   template <typename T>

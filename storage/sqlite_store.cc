@@ -223,6 +223,12 @@ Program ReadProgram(const Statement& s) {
   return p;
 }
 
+// The same without the content (which can be tens of MB).
+constexpr const char* kProgramMetaCols =
+    "pr.id, pr.plan_id, pr.format, pr.content_hash, NULL, pr.created_at_ms";
+
+Program ReadProgramMeta(const Statement& s) { return ReadProgram(s); }  // content: NULL -> ""
+
 constexpr const char* kExecutionSelect =
     "SELECT e.id, e.program_id, pr.plan_id, pl.cage_version_id, e.cell_id, e.state, "
     "e.last_cell_seq, e.error, e.started_at_ms, e.finished_at_ms, e.paused, e.pause_kind, "
@@ -1179,9 +1185,9 @@ class SqliteStore final : public Store {
     return Write([&](WriteCtx& w) { return ApproveInTx(w, plan, expected_hash, who); });
   }
 
-  Result<Approval> ApprovePlanWithPrograms(PlanId plan, const std::string& expected_hash,
-                                           const std::string& who,
-                                           const std::vector<NewProgram>& programs) override {
+  Result<ApprovalWithPrograms> ApprovePlanWithPrograms(PlanId plan, const std::string& expected_hash,
+                                                       const std::string& who,
+                                                       const std::vector<NewProgram>& programs) override {
     return Write([&](WriteCtx& w) {
       // Programs first (the plan is still unapproved, so an earlier unapproved program of a
       // format is replaced), then the approval; a failure of either rolls back both.
@@ -1192,8 +1198,13 @@ class SqliteStore final : public Store {
           Fail(ErrorCode::kNotFound, "plan " + std::to_string(plan.value()) + " does not exist");
         }
       }
-      for (const NewProgram& p : programs) PutProgramInTx(w, plan, p.format, p.content);
-      return ApproveInTx(w, plan, expected_hash, who);
+      ApprovalWithPrograms out;
+      for (const NewProgram& p : programs) {
+        const Program stored = PutProgramInTx(w, plan, p.format, p.content);
+        out.programs.push_back({stored.id, stored.format, stored.content_hash});
+      }
+      out.approval = ApproveInTx(w, plan, expected_hash, who);
+      return out;
     });
   }
 
@@ -1299,9 +1310,14 @@ class SqliteStore final : public Store {
 
   Result<Program> PutProgram(PlanId plan, ProgramFormat format,
                              const std::string& content) override {
-    return Write([&](WriteCtx& w) { return PutProgramInTx(w, plan, format, content); });
+    return Write([&](WriteCtx& w) {
+      Program p = PutProgramInTx(w, plan, format, content);
+      p.content = content;
+      return p;
+    });
   }
 
+  // The stored program without its content (`content` is it: not copied for the answer).
   Program PutProgramInTx(WriteCtx& w, PlanId plan, ProgramFormat format,
                          const std::string& content) {
     const std::string what = "plan " + std::to_string(plan.value());
@@ -1316,11 +1332,11 @@ class SqliteStore final : public Store {
     }
     const std::string hash = Sha256Hex(content);
     {
-      Statement s = w.c.Prepare(std::string("SELECT ") + kProgramCols +
+      Statement s = w.c.Prepare(std::string("SELECT ") + kProgramMetaCols +
                                 " FROM programs pr WHERE pr.plan_id = ? AND pr.format = ?");
       s.Bind(1, plan.value()).Bind(2, ToString(format));
       if (s.Step()) {
-        Program existing = ReadProgram(s);
+        Program existing = ReadProgramMeta(s);
         if (existing.content_hash == hash) return existing;
         if (approved) {
           Fail(ErrorCode::kConflict, what + " is approved; its " +
@@ -1339,10 +1355,10 @@ class SqliteStore final : public Store {
         .Bind(1, plan.value())
         .Bind(2, ToString(format))
         .Bind(3, hash)
-        .Bind(4, content)
+        .BindUncopied(4, content)
         .Bind(5, Ms(w.now))
         .Run();
-    return Program{ProgramId(w.c.LastInsertRowId()), plan, format, hash, content, w.now};
+    return Program{ProgramId(w.c.LastInsertRowId()), plan, format, hash, std::string(), w.now};
   }
 
   Result<Program> GetProgram(PlanId plan, ProgramFormat format) override {
@@ -1358,13 +1374,14 @@ class SqliteStore final : public Store {
     });
   }
 
-  Result<std::optional<Program>> NextProgramForCell(CellId cell, ProgramFormat format) override {
+  Result<std::optional<Program>> NextProgramForCell(CellId cell, ProgramFormat format,
+                                                    bool with_content) override {
     return Read([&](Connection& c) -> std::optional<Program> {
       if (!FindCell(c, cell)) {
         Fail(ErrorCode::kNotFound, "cell " + std::to_string(cell.value()) + " does not exist");
       }
       Statement s = c.Prepare(
-          std::string("SELECT ") + kProgramCols +
+          std::string("SELECT ") + (with_content ? kProgramCols : kProgramMetaCols) +
           " FROM approvals a JOIN programs pr ON pr.plan_id = a.plan_id AND pr.format = ? "
           "WHERE NOT EXISTS (SELECT 1 FROM executions e JOIN programs p2 ON p2.id = "
           "e.program_id WHERE p2.plan_id = a.plan_id AND (e.state IN ('running', 'succeeded') "

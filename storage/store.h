@@ -126,10 +126,11 @@ class Store {
                                        const std::string& who) = 0;
   // ApprovePlan and PutProgram of every one of `programs` in ONE transaction: either the plan is
   // approved with all of them stored, or nothing is written (a failing program store, e.g. an
-  // approved program of the same format with other content, fails the approval).
-  virtual Result<Approval> ApprovePlanWithPrograms(PlanId plan, const std::string& expected_hash,
-                                                   const std::string& who,
-                                                   const std::vector<NewProgram>& programs) = 0;
+  // approved program of the same format with other content, fails the approval). Returns the
+  // approval and each program's id and SHA-256, in the order of `programs`.
+  virtual Result<ApprovalWithPrograms> ApprovePlanWithPrograms(PlanId plan, const std::string& expected_hash,
+                                                               const std::string& who,
+                                                               const std::vector<NewProgram>& programs) = 0;
   // Stores a plan's program in one format. Storing the same content again returns the existing
   // row; different content replaces it while the plan is unapproved and is kConflict once it is
   // approved (an approved program is immutable).
@@ -139,7 +140,9 @@ class Store {
   // The next program for `cell` in `format`: the oldest approved plan that has a program in that
   // format and no running, paused or succeeded execution and that was not superseded by a replan
   // (a superseded execution's plan is not handed out again). nullopt when there is none.
-  virtual Result<std::optional<Program>> NextProgramForCell(CellId cell, ProgramFormat format) = 0;
+  // Without `with_content` the program's `content` is left empty (it is not read).
+  virtual Result<std::optional<Program>> NextProgramForCell(CellId cell, ProgramFormat format,
+                                                            bool with_content = true) = 0;
 
   // ---- executions and the digital twin -------------------------------------------------------
   // Starts executing `program` on `cell`: a new build, so the twin rows of the plan's bars go back

@@ -258,6 +258,19 @@ struct Approval {
   Timestamp approved_at;
 };
 
+// A program that Store::ApprovePlanWithPrograms stored (its content is the caller's NewProgram).
+struct StoredProgram {
+  ProgramId id;
+  ProgramFormat format = ProgramFormat::kJson;
+  std::string content_hash;  // lower-case hex SHA-256 of the content
+};
+
+// What Store::ApprovePlanWithPrograms committed: the approval and its programs, in the order given.
+struct ApprovalWithPrograms {
+  Approval approval;
+  std::vector<StoredProgram> programs;
+};
+
 // An immutable plan row.
 struct Plan {
   PlanId id;

@@ -253,8 +253,22 @@ void WriteStep(Writer& w, const ProgramStep& st) {
   w.Raw("}");
 }
 
+// About the size of the program's bytes (a little more, usually): the writer reserves it once
+// instead of growing a string of tens of MB by doubling (each growth copies it).
+std::size_t SizeEstimate(const ProgramDocument& p) {
+  constexpr std::size_t kPerNumber = 24;  // a shortest round-trip double is at most 24 characters
+  constexpr std::size_t kPerStep = 400;   // members, names and the state after the step
+  std::size_t n = 4096;
+  for (const ProgramBar& b : p.bars) {
+    n += 400;
+    for (const ProgramStep& st : b.steps) n += kPerStep + st.t_s.size() * (kCellDof + 1) * kPerNumber;
+  }
+  return n;
+}
+
 std::string HashedPrefix(const ProgramDocument& p) {
   Writer w;
+  w.out.reserve(SizeEstimate(p));
   w.Raw("{");
   w.Key("format", true);
   w.String(kProgramFormatId);
@@ -541,10 +555,11 @@ std::string ProgramContentHash(const ProgramDocument& program) {
   return HashText(HashedPrefix(program));
 }
 
-std::string WriteProgramJson(const ProgramDocument& program) {
+std::string WriteProgramJson(const ProgramDocument& program, std::string* content_hash) {
   Writer w;
   w.out = HashedPrefix(program);
   const std::string hash = HashText(w.out);
+  if (content_hash) *content_hash = hash;
   w.String("content_hash");
   w.Raw(":");
   w.String(hash);

@@ -106,9 +106,10 @@ struct ProgramBuildResult {
 ProgramBuildResult MakeProgram(const PlanDocument& plan);
 
 // The program as bytes: one line per bar, members in the documented order, numbers in shortest
-// round-trip form, "content_hash" last. Throws std::invalid_argument on a non-finite number.
-// Thread-safe.
-std::string WriteProgramJson(const ProgramDocument& program);
+// round-trip form, "content_hash" last; `content_hash`, when given, gets that hash
+// (ProgramContentHash(program), without serializing the program again). Throws
+// std::invalid_argument on a non-finite number. Thread-safe.
+std::string WriteProgramJson(const ProgramDocument& program, std::string* content_hash = nullptr);
 
 // "fnv1a64:" + 16 hex digits over the bytes of WriteProgramJson(program) before
 // `,"content_hash"`.

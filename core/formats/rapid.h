@@ -36,6 +36,10 @@ struct RapidOptions {
   // Zone of the moves inside a step ("z0": 0.3 mm); the last move of every step is `fine`
   // (the plan's segments end at rest).
   std::string inner_zone = "z0";
+  // ProgramContentHash(program), which the module headers and the README name. Empty: computed
+  // here, which serializes the whole program once more; a caller that has just written the
+  // program JSON passes the hash it wrote (ExportPrograms does).
+  std::string program_hash;
 };
 
 // One generated file.

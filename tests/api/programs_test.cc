@@ -211,6 +211,30 @@ TEST_F(ProgramsTest, ApprovalStoresAllThreeProgramsAndTheyAreServed) {
   r = Call("GET", "/api/v1/cells/cell-1/next-program?format=bvbs", cell1_);
   ASSERT_EQ(r.status, 200);
   EXPECT_EQ(Json(r)["content"], bvbs.body);
+  // content=none: the same program named, without its bytes (the cell downloads them once, from
+  // links.program); another value is 400.
+  r = Call("GET", "/api/v1/cells/cell-1/next-program?format=json&content=none", cell1_);
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json named = Json(r);
+  EXPECT_FALSE(named.contains("content")) << r.body.substr(0, 300);
+  EXPECT_LT(r.body.size(), 1000u);
+  for (const char* key : {"program_id", "plan_id", "format", "content_hash", "links"}) {
+    EXPECT_EQ(named[key], next[key]) << key;
+  }
+  EXPECT_EQ(Header(r, "ETag"), "\"" + next["content_hash"].get<std::string>() + "\"");
+  r = Call("GET", "/api/v1/cells/cell-1/next-program?content=some", cell1_);
+  ASSERT_EQ(r.status, 400) << r.body;
+  EXPECT_EQ(Json(r)["errors"][0]["pointer"], "/query/content");
+}
+
+// The approval's answer carries the approved plan's ETag, as GET /plans/{id} gives it then.
+TEST_F(ProgramsTest, ApprovalAnswersWithTheApprovedPlansETag) {
+  const auto plan = StoreRealPlan(StoreSmallCage());
+  auto r = Approve(plan.id);
+  ASSERT_EQ(r.status, 200) << r.body;
+  const std::string etag = Header(r, "ETag");
+  EXPECT_EQ(etag, "\"" + plan.content_hash + ".approved-" + std::to_string(Json(r)["approval"]["id"].get<std::int64_t>()) + "\"");
+  EXPECT_EQ(Header(Call("GET", PlanPath(plan.id), viewer_), "ETag"), etag);
 }
 
 TEST_F(ProgramsTest, AFailedExportApprovesNothingAndStoresNothing) {

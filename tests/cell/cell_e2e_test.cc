@@ -44,7 +44,7 @@ class CellEndToEnd : public ::testing::Test {
     std::string out;
     ASSERT_EQ(RunCommand({kBin + "rebarcell", "cage", "generate", "mini", "-o", dir_.File("mini.json")}, out, dir_.File("gen.log")), 0)
         << out;
-    server_.emplace(dir_, db_, FreePort());
+    server_.emplace(dir_, db_, FreePort(), "default.json", dir_.File("access.log"));
     plan_ = PlanAndApprove(server_->port(), engineer_, dir_.File("mini.json"));
     ASSERT_GT(plan_.plan_id, 0);
     // The approved program, as the engineer sees it: its timeline gives the fault times.
@@ -201,11 +201,30 @@ TEST(CellEndToEndRc1, JigBuildsThroughADisconnectACrashAFailedTieAndAServerKill)
   EXPECT_GT(ExpectEachEventOnce(server.port(), viewer, twin), 2);
 }
 
+// The access log's request lines ("GET /target") that contain `part`.
+std::vector<std::string> Requests(const std::string& log, const std::string& part) {
+  std::vector<std::string> out;
+  std::istringstream in(log);
+  for (std::string line; std::getline(in, line);) {
+    if (line.find(part) != std::string::npos) out.push_back(line);
+  }
+  return out;
+}
+
 TEST_F(CellEndToEnd, BuildsEveryBarAndTheServerAppliesEachEventOnce) {
+  const std::string program_path = "/api/v1/plans/" + std::to_string(plan_.plan_id) + "/program?format=json";
+  const std::size_t downloads_before = Requests(ReadText(dir_.File("access.log")), "\"GET " + program_path).size();
   Process cell(CellArgs(100.0), dir_.File("cell.log"));
   const auto rc = cell.Wait(std::chrono::seconds(50));
   ASSERT_EQ(rc, std::optional<int>(kExitCompleted)) << CellLog();
   ExpectBuiltOnce();
+  // The cell fetched the program's bytes once: one GET of links.program, and its long-polls
+  // asked for the program without its content (content=none).
+  const std::string log = ReadText(dir_.File("access.log"));
+  EXPECT_EQ(Requests(log, "\"GET " + program_path).size(), downloads_before + 1) << log;
+  const auto polls = Requests(log, "/next-program?");
+  ASSERT_FALSE(polls.empty()) << log;
+  for (const std::string& p : polls) EXPECT_NE(p.find("content=none"), std::string::npos) << p;
 }
 
 TEST_F(CellEndToEnd, DisconnectAndCrashInTheMiddleGiveTheSameEndStateAndNoDuplicate) {

@@ -135,16 +135,17 @@ inline HttpResponse Http(std::uint16_t port, const std::string& method, const st
 }
 
 // rebarcell-server as a child process on 127.0.0.1:`port` over `db`, serving the cell file
-// `cell` (in cells/).
+// `cell` (in cells/); its access log goes to `access_log` ("off": none).
 class ServerProcess {
  public:
-  ServerProcess(const TempDir& dir, std::string db, std::uint16_t port, std::string cell = "default.json")
-      : dir_(dir), db_(std::move(db)), port_(port), cell_(std::move(cell)) {
+  ServerProcess(const TempDir& dir, std::string db, std::uint16_t port, std::string cell = "default.json",
+                std::string access_log = "off")
+      : dir_(dir), db_(std::move(db)), port_(port), cell_(std::move(cell)), access_log_(std::move(access_log)) {
     Start();
   }
   void Start() {
     process_.emplace(std::vector<std::string>{kBin + "rebarcell-server", "--db", db_, "--port", std::to_string(port_), "--workers",
-                                              "1", "--access-log", "off", "--cell", kSource + "/cells/" + cell_, "--web",
+                                              "1", "--access-log", access_log_, "--cell", kSource + "/cells/" + cell_, "--web",
                                               kSource + "/web"},
                      dir_.File("server.log"));
     for (int i = 0; i < 300; ++i) {
@@ -163,6 +164,7 @@ class ServerProcess {
   std::string db_;
   std::uint16_t port_;
   std::string cell_;
+  std::string access_log_;
   std::optional<Process> process_;
 };
 

@@ -45,6 +45,15 @@ class StoreTest : public ::testing::Test {
     return f;
   }
 
+  // An unapproved plan with the document "doc" of a new cage "c".
+  Plan InsertDocPlan() {
+    auto cage = store_->CreateCage("c", SampleUpload()).value();
+    NewPlan np;
+    np.cage_version = cage.latest.id;
+    np.document = "doc";
+    return store_->InsertPlan(np).value();
+  }
+
   TempDir dir_;
   ManualClock clock_;
   std::unique_ptr<Store> store_;
@@ -197,11 +206,7 @@ TEST_F(StoreTest, ApprovalIsACompareAndSetOnTheContentHash) {
 }
 
 TEST_F(StoreTest, ApprovedProgramIsImmutable) {
-  auto cage = store_->CreateCage("c", SampleUpload()).value();
-  NewPlan np;
-  np.cage_version = cage.latest.id;
-  np.document = "doc";
-  auto plan = store_->InsertPlan(np).value();
+  auto plan = InsertDocPlan();
   auto p1 = store_->PutProgram(plan.id, ProgramFormat::kBvbs, "v1").value();
   auto p2 = store_->PutProgram(plan.id, ProgramFormat::kBvbs, "v2").value();  // unapproved: ok
   EXPECT_EQ(p2.content, "v2");
@@ -215,11 +220,39 @@ TEST_F(StoreTest, ApprovedProgramIsImmutable) {
   (void)p1;
 }
 
+// ApprovePlanWithPrograms answers with each stored program's id and SHA-256, as GetProgram
+// reads them back, in the order given.
+TEST_F(StoreTest, ApprovalWithProgramsAnswersWithTheStoredProgramsAndTheirHashes) {
+  auto plan = InsertDocPlan();
+  const std::string big(3 * 1000 * 1000 + 7, 'x');
+  auto approved = store_->ApprovePlanWithPrograms(
+      plan.id, plan.content_hash, "alice", {{ProgramFormat::kRapid, "MODULE m"}, {ProgramFormat::kJson, big}});
+  ASSERT_TRUE(approved.ok()) << approved.error().message;
+  EXPECT_EQ(approved->approval.approved_by, "alice");
+  ASSERT_EQ(approved->programs.size(), 2u);
+  EXPECT_EQ(approved->programs[0].format, ProgramFormat::kRapid);
+  EXPECT_EQ(approved->programs[1].format, ProgramFormat::kJson);
+  for (const StoredProgram& p : approved->programs) {
+    auto stored = store_->GetProgram(plan.id, p.format).value();
+    EXPECT_EQ(stored.id, p.id);
+    EXPECT_EQ(stored.content_hash, p.content_hash);
+    EXPECT_EQ(Sha256Hex(stored.content), p.content_hash);
+  }
+  EXPECT_EQ(store_->GetProgram(plan.id, ProgramFormat::kJson)->content, big);
+}
+
 TEST_F(StoreTest, NextProgramIsOldestApprovedWithoutExecution) {
   Fixture f = MakeApproved();
   auto next = store_->NextProgramForCell(f.cell.id, ProgramFormat::kJson).value();
   ASSERT_TRUE(next.has_value());
   EXPECT_EQ(next->id, f.program.id);
+  EXPECT_EQ(next->content, "{\"program\":1}");
+  // Without its content: the same program, the content not read.
+  auto named = store_->NextProgramForCell(f.cell.id, ProgramFormat::kJson, false).value();
+  ASSERT_TRUE(named.has_value());
+  EXPECT_EQ(named->id, f.program.id);
+  EXPECT_EQ(named->content_hash, next->content_hash);
+  EXPECT_TRUE(named->content.empty());
   EXPECT_FALSE(store_->NextProgramForCell(f.cell.id, ProgramFormat::kRapid)->has_value());
   auto ex = store_->StartExecution(f.program.id, f.cell.id).value();
   EXPECT_EQ(ex.state, ExecutionState::kRunning);
@@ -230,11 +263,7 @@ TEST_F(StoreTest, NextProgramIsOldestApprovedWithoutExecution) {
 }
 
 TEST_F(StoreTest, ExecutionNeedsAnApprovedPlan) {
-  auto cage = store_->CreateCage("c", SampleUpload()).value();
-  NewPlan np;
-  np.cage_version = cage.latest.id;
-  np.document = "doc";
-  auto plan = store_->InsertPlan(np).value();
+  auto plan = InsertDocPlan();
   auto program = store_->PutProgram(plan.id, ProgramFormat::kJson, "p").value();
   auto cell = store_->EnsureCell("c1").value();
   EXPECT_EQ(store_->StartExecution(program.id, cell.id).error().code, ErrorCode::kInvalidState);

@@ -143,7 +143,10 @@ class Runner {
   // One long-poll; starts an execution when a program arrives.
   void PollAndStart() {
     DiscoverKinds();
-    const std::string target = "/api/v1/cells/" + o_.cell + "/next-program?wait=" + std::to_string(o_.poll_wait_s) + "&format=json";
+    // content=none: the answer names the program without embedding it; its bytes come once,
+    // from links.program (a server that does not know content=none embeds it all the same).
+    const std::string target =
+        "/api/v1/cells/" + o_.cell + "/next-program?wait=" + std::to_string(o_.poll_wait_s) + "&format=json&content=none";
     auto r = http_.Send("GET", target, "", std::chrono::seconds(o_.poll_wait_s + 20));
     if (Transient(r)) return SleepBackoff("waiting for the server (" + (r.status ? std::to_string(r.status) : r.error) + ")");
     backoff_n_ = 0;
@@ -160,8 +163,8 @@ class Runner {
     const std::int64_t program_id = body.value("program_id", std::int64_t{0});
     const std::int64_t plan_id = body.value("plan_id", std::int64_t{0});
     const std::string hash = body.value("content_hash", "");
-    // The exact bytes the server stored, from links.program: the content embedded in the answer
-    // is a parsed JSON value, whose member order and number text a JSON library may change.
+    // The exact bytes the server stored, from links.program (a content embedded in the answer
+    // would be a parsed JSON value, whose member order and number text a JSON library may change).
     const json::json_pointer link("/links/program");
     if (!body.contains(link) || !body[link].is_string()) {
       Log("next-program: program %lld has no links.program to download its exact bytes from",
@@ -191,6 +194,10 @@ class Runner {
     WriteFileDurably(o_.state_dir / "program.json", bytes);
     Log("program %lld (plan %lld, %zu bars, sha256 %s) checked; starting it", static_cast<long long>(program_id),
         static_cast<long long>(plan_id), read.document->bars.size(), hash.substr(0, 12).c_str());
+    // The execution runs the document just checked (the bytes in program.json); only a restart
+    // reads and checks the file again.
+    program_ = std::move(read.document);
+    program_hash_ = hash;
     const std::int64_t execution = StartExecution(program_id);
     Journal fresh;
     fresh.cell = o_.cell;
@@ -249,18 +256,23 @@ class Runner {
 
   // Runs (or resumes) the journal's execution to its end and sends every event.
   int ContinueExecution() {
-    const auto bytes = ReadWholeFile(o_.state_dir / "program.json");
-    if (!bytes || storage::Sha256Hex(*bytes) != j_.content_hash) {
-      Log("the journal's program (%s) is missing or changed: cannot resume execution %lld",
-          (o_.state_dir / "program.json").c_str(), static_cast<long long>(j_.execution_id));
-      throw Exit{kExitLocal};
+    if (!program_ || program_hash_ != j_.content_hash) {
+      // After a restart: the program the journal names, from the state directory.
+      program_.reset();
+      const auto bytes = ReadWholeFile(o_.state_dir / "program.json");
+      if (!bytes || storage::Sha256Hex(*bytes) != j_.content_hash) {
+        Log("the journal's program (%s) is missing or changed: cannot resume execution %lld",
+            (o_.state_dir / "program.json").c_str(), static_cast<long long>(j_.execution_id));
+        throw Exit{kExitLocal};
+      }
+      auto read = formats::ReadProgramJson(*bytes);
+      if (!read.document) {
+        Log("the journal's program does not read back: cannot resume");
+        throw Exit{kExitLocal};
+      }
+      program_ = std::move(read.document);
+      program_hash_ = j_.content_hash;
     }
-    auto read = formats::ReadProgramJson(*bytes);
-    if (!read.document) {
-      Log("the journal's program does not read back: cannot resume");
-      throw Exit{kExitLocal};
-    }
-    program_ = std::move(read.document);
     kinds_ = std::set<std::string>(j_.kinds.begin(), j_.kinds.end());
     timeline_ = BuildTimeline(*program_, j_.faults, o_.sim);
     if (j_.next_item > 0 || !j_.pending.empty()) {
@@ -457,6 +469,7 @@ class Runner {
   std::string message_field_ = "reason";
   std::set<std::string> kinds_;
   std::optional<formats::ProgramDocument> program_;
+  std::string program_hash_;  // the SHA-256 of the bytes program_ was read from
   std::vector<TimelineItem> timeline_;
   int backoff_n_ = 0;
   double sim_anchor_ = 0.0;

@@ -135,6 +135,9 @@ TEST(ProgramJson, RoundTripFromACageGivesIdenticalBytes) {
   ASSERT_TRUE(read.document);
   EXPECT_EQ(WriteProgramJson(*read.document), text);
   EXPECT_EQ(read.content_hash, ProgramContentHash(*built.program));
+  std::string written_hash;
+  EXPECT_EQ(WriteProgramJson(*built.program, &written_hash), text);
+  EXPECT_EQ(written_hash, read.content_hash);  // the hash it wrote, without a second serialization
   const ProgramDocument& a = *built.program;
   const ProgramDocument& b = *read.document;
   EXPECT_EQ(b.plan_hash, a.plan_hash);

@@ -217,6 +217,22 @@ TEST(Rapid, ModulesPassTheStructuralCheck) {
   EXPECT_EQ(traces[2].calls.size(), 6u);  // close + open per bar
 }
 
+// The program hash a caller passes (ExportPrograms: the one it just wrote) gives the same files
+// as the one WriteRapid computes itself; the modules and the README name it.
+TEST(Rapid, AGivenProgramHashGivesTheSameFiles) {
+  const ProgramDocument prog = TestProgram({5, 2});
+  const RapidExport computed = WriteRapid(prog, Cell());
+  RapidOptions options;
+  options.program_hash = ProgramContentHash(prog);
+  const RapidExport given = WriteRapid(prog, Cell(), options);
+  ASSERT_EQ(computed.files.size(), 4u);
+  ASSERT_EQ(given.files.size(), computed.files.size());
+  for (std::size_t i = 0; i < computed.files.size(); ++i) {
+    EXPECT_EQ(given.files[i].text, computed.files[i].text) << computed.files[i].file_name;
+    EXPECT_NE(computed.files[i].text.find(options.program_hash), std::string::npos) << computed.files[i].file_name;
+  }
+}
+
 TEST(Rapid, TargetsAreTheProgramsSamplesInDegreesAndMillimetres) {
   const ProgramDocument prog = TestProgram({0});
   const RapidExport ex = WriteRapid(prog, Cell());
