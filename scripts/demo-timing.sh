@@ -20,7 +20,7 @@ CELL_LOG=$BUILD/demo/cell.log
 server="" cell="" planned="" approved="" checked="" placed=""
 for _ in $(seq 12000); do
   [[ -z $server ]] && server=$(pgrep -P "$DEMO" -f rebarcell-server | head -1)
-  if [[ -z $planned ]] && grep -Eq ' ([0-9]+)/\1 ' "$OUT/demo.out"; then planned="$(since) s (server $(cpu "$server") s CPU)"; fi
+  if [[ -z $planned ]] && grep -Eq ' ([1-9][0-9]*)/\1 ' "$OUT/demo.out"; then planned="$(since) s (server $(cpu "$server") s CPU)"; fi
   if [[ -z $approved ]] && grep -q "and approved" "$OUT/demo.out"; then approved="$(since) s (server $(cpu "$server") s CPU)"; fi
   [[ -n $approved && -z $cell ]] && cell=$(pgrep -P "$DEMO" -f rebarcell-cell | head -1)
   if [[ -n $approved && -z $checked ]] && grep -q "checked; starting it" "$CELL_LOG" 2> /dev/null; then checked="$(since) s (cell $(cpu "$cell") s CPU)"; fi
