@@ -18,6 +18,7 @@
 #include "core/formats/cell_json.h"
 #include "core/model/reference_cages.h"
 #include "core/planning/bar_planner.h"
+#include "core/planning/cage_planner.h"
 #include "core/planning/planning_scene.h"
 #include "core/planning/verifier.h"
 
@@ -30,13 +31,6 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-// CPU time of the calling thread (s).
-double ThreadCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 void Run(const std::string& name, std::size_t stride) {
@@ -61,10 +55,10 @@ void Run(const std::string& name, std::size_t stride) {
       ++failures["invalid task"];
       continue;
     }
-    const double c0 = ThreadCpuSeconds();
+    const double c0 = planning::ThreadCpuSeconds();
     const planning::BarPlan plan = planning::PlanBarWithSeed(
         *scene.cell, *scene.world, ctx, scene.cage, task.task, planning::PlannerParams{}, 1);
-    const double cpu = ThreadCpuSeconds() - c0;
+    const double cpu = planning::ThreadCpuSeconds() - c0;
     t_tried.push_back(plan.stats.wall_time_s);
     if (!plan.ok()) {
       ++failures[std::string(planning::ToString(plan.status))];

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <condition_variable>
 #include <mutex>
@@ -53,6 +54,7 @@ BarResult PlanOneBar(const PlanningScene& scene, collision::QueryContext& ctx, m
   const model::Rebar* rebar = scene.cage.FindBar(bar);
   r.label = rebar != nullptr ? rebar->label() : "#" + std::to_string(bar.value());
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = ThreadCpuSeconds();
   const BarTaskResult task = MakeBarTask(scene.cage, bar);
   if (!task.ok()) {
     r.plan.bar = bar;
@@ -77,6 +79,7 @@ BarResult PlanOneBar(const PlanningScene& scene, collision::QueryContext& ctx, m
   }
   if (r.planned()) r.timed = TimeParameterize(*scene.cell, r.plan, params.timing);
   r.planning_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.planning_cpu_s = ThreadCpuSeconds() - c0;
   return r;
 }
 
@@ -91,6 +94,7 @@ BarResult PlanTwin(const PlanningScene& scene, collision::QueryContext& ctx, mod
                    const std::vector<const BarResult*>& sources, const CagePlanParams& params,
                    const StopToken& stop) {
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = ThreadCpuSeconds();
   std::string note;
   auto add_note = [&](const std::string& what) { note += (note.empty() ? "not reused: " : "; ") + what; };
   for (const BarResult* source : sources) {
@@ -138,6 +142,7 @@ BarResult PlanTwin(const PlanningScene& scene, collision::QueryContext& ctx, mod
       r.reuse_note = "reused from " + source->label + " (" + c.how + ")";
       r.timed = TimeParameterize(*scene.cell, r.plan, params.timing);
       r.planning_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      r.planning_cpu_s = ThreadCpuSeconds() - c0;
       r.plan.stats.wall_time_s = r.planning_s;
       return r;
     }
@@ -146,10 +151,17 @@ BarResult PlanTwin(const PlanningScene& scene, collision::QueryContext& ctx, mod
   r.reuse_note = note;
   r.reuse_tried = !sources.empty();
   r.planning_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.planning_cpu_s = ThreadCpuSeconds() - c0;
   return r;
 }
 
 }  // namespace
+
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, const StopToken& stop,
                   const CageProgressFn& progress) {
@@ -347,7 +359,7 @@ CagePlan PlanCage(const PlanningScene& scene, const CagePlanParams& params, cons
     }
     times.push_back(b.planning_s);
     if (b.reuse_tried) ++rep.reuse_tried;
-    rep.planning_cpu_s += b.planning_s;
+    rep.planning_cpu_s += b.planning_cpu_s;
     if (!b.planned()) {
       ++rep.bars_failed;
       continue;

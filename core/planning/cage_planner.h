@@ -68,6 +68,7 @@ struct BarResult {
   Verdict verdict;      // the verifier's on `plan` (ok only for a planned bar)
   std::optional<TimedBarPlan> timed;  // planned bars only
   double planning_s = 0.0;            // wall time of all attempts, on the worker thread
+  double planning_cpu_s = 0.0;        // CPU time of the worker thread over the same span
   // Set when `plan` is the source `*reused_from`'s plan offset through the gantry axes
   // (attempts is then 0: no seed was tried). The verdict is the verifier's on the offset plan.
   std::optional<model::RebarId> reused_from;
@@ -91,7 +92,7 @@ struct CagePlanReport {
   std::int64_t reuse_tried = 0;  // twins for which an offset plan was tried
   bool verified = false;         // every bar planned and verified
   double planning_wall_s = 0.0;
-  double planning_cpu_s = 0.0;   // sum over bars of their planning time
+  double planning_cpu_s = 0.0;   // sum over bars of their worker thread's CPU time
   double bar_time_median_s = 0.0, bar_time_p95_s = 0.0, bar_time_max_s = 0.0;
   double cycle_time_s = 0.0;     // sum of the planned bars' cycle times
   double tying_time_s = 0.0;
@@ -112,6 +113,9 @@ struct CagePlan {
 // Called from worker threads (serialized by the planner) after each bar: bars done so far, the
 // total, and the bar just finished.
 using CageProgressFn = std::function<void(std::size_t done, std::size_t total, const BarResult& bar)>;
+
+// CPU time of the calling thread (CLOCK_THREAD_CPUTIME_ID), seconds.
+double ThreadCpuSeconds();
 
 // Plans every bar of scene.cage's installation order (or the subset params.only_bars).
 // An id of only_bars that is not in the installation order, or listed twice, makes the whole
