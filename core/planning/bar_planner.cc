@@ -1,7 +1,6 @@
 #include "core/planning/bar_planner.h"
 
 #include <algorithm>
-#include <cstdlib>
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
@@ -11,8 +10,7 @@
 #include <map>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
-
+#include "core/geometry/point_spread.h"
 #include "core/planning/gantry_sampling.h"
 #include "core/planning/interpolation.h"
 #include "core/planning/rebar_path.h"
@@ -425,13 +423,7 @@ bool Planner::Setup() {
     const auto& v = rebar_->centerline_Rebar.vertices;
     if (v.size() >= 2 && (v[0] - v[1]).norm() > 1e-9) rt.thread_axis_Bar = (v[0] - v[1]).normalized();
   } else if (rebar_->shape == model::ShapeKind::kClosedLink || rebar_->shape == model::ShapeKind::kHoop) {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (const auto& pt : points_Bar_) mean += pt;
-    mean /= static_cast<double>(points_Bar_.size());
-    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (const auto& pt : points_Bar_) C += (pt - mean) * (pt - mean).transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
-    rt.thread_axis_Bar = eig.eigenvectors().col(0);
+    rt.thread_axis_Bar = geometry::SpreadOf(points_Bar_).Smallest();  // the link's normal
     // A closed link slid off the bar ends is held at its legs; the fingers reach along the
     // slide past the link's plane and, lifted at the first pose where the link alone is free,
     // came up under the end of the skin bar beside the grip (rc1-jig: "robot 1 finger_right vs
@@ -1641,7 +1633,7 @@ bool Planner::PlanTransport() {
   // random samples. (The comfortable reach for straight bars only: measured on rc4's mats;
   // rc4's U-bar C-11 lost its transport with it.)
   const int reach_candidate =
-      p_.transport.comfortable_reach > 0.0 && (rebar_->shape == model::ShapeKind::kStraight || std::getenv("XREACHU")) ? 1 : -1;
+      p_.transport.comfortable_reach > 0.0 && rebar_->shape == model::ShapeKind::kStraight ? 1 : -1;
   const int num_candidates = p_.transport.samples_per_waypoint + (reach_candidate > 0 ? 1 : 0);
   const std::vector<RigidTransform>& X = rebar_path_.X_CellBar;  // replaced for a hung U-bar
   int K = static_cast<int>(X.size()) - 1;
@@ -1843,13 +1835,13 @@ bool Planner::FindTransportGuide(const RigidTransform& X_above, const RigidTrans
       const int o = RobotOffset(r);
       ++stats_.ik_calls;
       const auto arm = SolveArmIk(cell_, r, gs[r], X_above * X_BarGrip_[r], from.q.segment<6>(o + 3));
+      if (!arm) { ok = false; break; }
       Eigen::Vector3d g_low = gs[r] - Eigen::Vector3d(0, 0, drop);
       const auto& lz = cell_.joint_limits()[static_cast<std::size_t>(o + 2)];
       g_low.z() = std::max(g_low.z(), lz.lower);
       ++stats_.ik_calls;
-      const auto arm_low =
-          arm ? SolveArmIk(cell_, r, g_low, X_fixture * X_BarGrip_[r], *arm) : std::nullopt;
-      if (!arm || !arm_low) { ok = false; break; }
+      const auto arm_low = SolveArmIk(cell_, r, g_low, X_fixture * X_BarGrip_[r], *arm);
+      if (!arm_low) { ok = false; break; }
       q_above.segment<3>(o) = gs[r];
       q_above.segment<6>(o + 3) = *arm;
       q_fix.segment<3>(o) = g_low;
@@ -1858,7 +1850,6 @@ bool Planner::FindTransportGuide(const RigidTransform& X_above, const RigidTrans
     if (!ok) continue;
     q_above = Idle(q_above);
     q_fix = Idle(q_fix);
-    if (!cell_.IsValidState(q_above) || !cell_.IsValidState(q_fix)) continue;
     if (!StateValid(q_above, carry, X_above) || !StateValid(q_fix, carry, X_fixture)) continue;
     for (int r : kPlacingRobots) g[r] = gs[r];
     return true;

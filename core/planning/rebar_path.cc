@@ -5,7 +5,7 @@
 #include <limits>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
+#include "core/geometry/point_spread.h"
 
 namespace rebarcell::planning {
 
@@ -303,24 +303,6 @@ RebarPath PlanRebarPath(const RebarPathScene& scene, const RebarPathTask& task,
 
 namespace {
 
-// Principal axes of a bar's centreline points (bar frame), descending extent: columns e1, e2, e3.
-Eigen::Matrix3d PrincipalAxes(const std::vector<Eigen::Vector3d>& points_Bar, Eigen::Vector3d* mean_out,
-                              Eigen::Vector3d* eigenvalues_out) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : points_Bar) mean += p;
-  mean /= static_cast<double>(std::max<std::size_t>(1, points_Bar.size()));
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : points_Bar) C += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);  // ascending eigenvalues
-  Eigen::Matrix3d out;
-  out.col(0) = eig.eigenvectors().col(2);
-  out.col(1) = eig.eigenvectors().col(1);
-  out.col(2) = eig.eigenvectors().col(0);
-  if (mean_out) *mean_out = mean;
-  if (eigenvalues_out) *eigenvalues_out = eig.eigenvalues();
-  return out;
-}
-
 // The pose with rotation R (cell frame) that puts the bar's bounding box centre over the
 // fixture origin in x and y and its lowest (or, `hang`, highest) centreline point at its height.
 RigidTransform OverFixture(const RigidTransform& X_CellFixture, const Eigen::Matrix3d& R,
@@ -342,17 +324,18 @@ RigidTransform OverFixture(const RigidTransform& X_CellFixture, const Eigen::Mat
 RigidTransform HangingFixturePose(const RigidTransform& X_CellFixture, const RigidTransform& X_CellBar_placed,
                                   const std::vector<Eigen::Vector3d>& points_Bar,
                                   const std::vector<Eigen::Vector3d>& grip_p_Bar) {
-  Eigen::Vector3d mean;
-  const Eigen::Matrix3d A = PrincipalAxes(points_Bar, &mean, nullptr);
-  const Eigen::Vector3d web = A.col(0);  // the web is a U's longest extent
+  const geometry::PointSpread spread = geometry::SpreadOf(points_Bar);
+  const Eigen::Vector3d& mean = spread.mean;
+  const Eigen::Vector3d web = spread.Largest();  // the web is a U's longest extent
+  const Eigen::Vector3d across = spread.Middle();
   // The legs run along the second axis, from the web's side of the centroid to the far side:
   // the web is the nearer extreme (it holds more of the bar's length than either leg).
   double a = std::numeric_limits<double>::infinity(), b = -a;
   for (const auto& p : points_Bar) {
-    a = std::min(a, (p - mean).dot(A.col(1)));
-    b = std::max(b, (p - mean).dot(A.col(1)));
+    a = std::min(a, (p - mean).dot(across));
+    b = std::max(b, (p - mean).dot(across));
   }
-  const Eigen::Vector3d legs = std::abs(a) < std::abs(b) ? A.col(1) : Eigen::Vector3d(-A.col(1));
+  const Eigen::Vector3d legs = std::abs(a) < std::abs(b) ? across : Eigen::Vector3d(-across);
   const Eigen::Matrix3d& R_CellFix = X_CellFixture.rotation();
   Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
   bool best_ordered = false;
@@ -384,10 +367,10 @@ RigidTransform FixturePose(const RigidTransform& X_CellFixture,
                            const std::vector<Eigen::Vector3d>& grip_p_Bar,
                            bool grips_low_first) {
   // Principal axes of the centreline points (bar frame).
-  Eigen::Vector3d ev;
-  const Eigen::Matrix3d axes = PrincipalAxes(points_Bar, nullptr, &ev);
-  Eigen::Vector3d e1 = axes.col(0);
-  Eigen::Vector3d e3 = axes.col(2);
+  const geometry::PointSpread spread = geometry::SpreadOf(points_Bar);
+  const Eigen::Vector3d& ev = spread.values;
+  Eigen::Vector3d e1 = spread.Largest();
+  Eigen::Vector3d e3 = spread.Smallest();
   Eigen::Vector3d gz = Eigen::Vector3d::Zero();
   for (const auto& g : grip_z_Bar) gz += g;
   if (ev(1) - ev(0) <= 1e-6 * std::max(1e-12, ev(2))) {

@@ -8,11 +8,11 @@
 #include <set>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "core/collision/collision_queries.h"
 #include "core/collision/query_context.h"
+#include "core/geometry/point_spread.h"
 #include "core/geometry/random_generator.h"
 #include "core/geometry/segment_distance.h"
 #include "core/kinematics/sampling.h"
@@ -97,12 +97,9 @@ std::vector<Enclosure> ClosedBarsAround(const model::Cage& cage, int straight) {
     if (c.shape != model::ShapeKind::kClosedLink && c.shape != model::ShapeKind::kHoop) continue;
     const std::vector<Vector3d> pts = c.SampledCenterline_Cage().points;
     if (pts.size() < 3) continue;
-    Vector3d mean = Vector3d::Zero();
-    for (const Vector3d& q : pts) mean += q;
-    mean /= static_cast<double>(pts.size());
-    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (const Vector3d& q : pts) C += (q - mean) * (q - mean).transpose();
-    const Vector3d n = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvectors().col(0);
+    const geometry::PointSpread spread = geometry::SpreadOf(pts);
+    const Vector3d& mean = spread.mean;
+    const Vector3d n = spread.Smallest();  // the closed bar's normal
     if (std::abs(n.dot(d)) < cos_max_tilt) continue;
     const double t = n.dot(mean - a) / n.dot(d);
     if (t <= 0.0 || t >= len) continue;
@@ -395,13 +392,7 @@ void Sequencer::Setup() {
         if (leg.norm() > 1e-9) g.thread_axis_Bar = leg.normalized();
       }
     } else if (r.shape == model::ShapeKind::kClosedLink || r.shape == model::ShapeKind::kHoop) {
-      Vector3d mean = Vector3d::Zero();
-      for (const auto& pt : g.points_Bar) mean += pt;
-      mean /= static_cast<double>(g.points_Bar.size());
-      Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-      for (const auto& pt : g.points_Bar) C += (pt - mean) * (pt - mean).transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
-      g.thread_axis_Bar = eig.eigenvectors().col(0);
+      g.thread_axis_Bar = geometry::SpreadOf(g.points_Bar).Smallest();
     }
   }
   cage_centre_xy_ = 0.5 * (lo + hi);
@@ -427,14 +418,9 @@ void Sequencer::Setup() {
   for (std::size_t i = 0; i < bars_.size(); ++i) {
     const BarGeo& g = bars_[i];
     if (g.bar->shape == model::ShapeKind::kStraight || g.points_Cell.size() < 3) continue;
-    Vector3d mean = Vector3d::Zero();
-    for (const Vector3d& q : g.points_Cell) mean += q;
-    mean /= static_cast<double>(g.points_Cell.size());
-    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (const Vector3d& q : g.points_Cell) C += (q - mean) * (q - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
-    const bool planar = eig.eigenvalues()(0) < 0.01 * eig.eigenvalues()(2);  // hook offsets aside
-    upright_[i] = planar && std::abs(eig.eigenvectors().col(0).z()) < 0.5 ? 1 : 0;
+    const geometry::PointSpread spread = geometry::SpreadOf(g.points_Cell);
+    const bool planar = spread.values(0) < 0.01 * spread.values(2);  // hook offsets aside
+    upright_[i] = planar && std::abs(spread.Smallest().z()) < 0.5 ? 1 : 0;
   }
   for (std::size_t gi = 0; gi < bars_.size(); ++gi) {
     BarGeo& g = bars_[gi];
